@@ -12,6 +12,7 @@ endif()
 find_package(fmt REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenCL REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 # Warnings for everything we compile, as an INTERFACE target.
 add_library(polyopt_warnings INTERFACE)
@@ -47,7 +48,9 @@ add_library(polyopt STATIC
   src/optics/paraxial.cpp
   src/compile/prescription.cpp
   src/compile/compiler.cpp
+  src/compile/ray_aiming.cpp
   src/compile/ray_set.cpp
+  src/compile/fit.cpp
   src/compile/ray_csv.cpp
   src/compile/evaluator.cpp
   src/compile/aperture_pruning.cpp
@@ -66,7 +69,7 @@ target_include_directories(polyopt PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src")
 target_compile_features(polyopt PUBLIC cxx_std_17)
 target_compile_definitions(polyopt PUBLIC CL_TARGET_OPENCL_VERSION=120)
 target_link_libraries(polyopt PUBLIC fmt::fmt nlohmann_json::nlohmann_json OpenCL::OpenCL
-                      PRIVATE polyopt_warnings)
+                      PRIVATE polyopt_warnings Eigen3::Eigen)
 
 if(POLYOPT_BUILD_CLI)
   find_package(CLI11 REQUIRED)

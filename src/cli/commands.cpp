@@ -68,6 +68,9 @@ struct CompileFlags {
   bool prune_apertures = false;
   int aperture_degree = 0;
   double prune_um = 0;
+  bool fit = false;
+  int max_terms = 0, train_rays = 20000;
+  std::uint64_t seed = 1;
   void add(CLI::App* app, bool all = true) {
     app->add_option("--degree", degree, "Truncation degree, 1 to 15 (default 5)");
     app->add_option("--wavelength", wavelength, "Design wavelength lambda0 in nm (default: the prescription's)");
@@ -80,6 +83,12 @@ struct CompileFlags {
                   "Keep only the apertures that ever block a ray of the field first");
     app->add_option("--aperture-degree", aperture_degree, "Degree of the aperture polynomials (default: --degree)");
     app->add_option("--prune-um", prune_um, "Drop terms contributing less than this (um) over the standard rays");
+    app->add_flag("--fit", fit, "Fit the polynomials to exactly traced rays instead of expanding about the axis");
+    app->add_option("--max-terms", max_terms, "With --fit: basis functions per output, chosen greedily (default all)")
+        ->check(CLI::Range(0, 100000));
+    app->add_option("--train-rays", train_rays, "With --fit: rays that pass the lens to train on (default 20000)")
+        ->check(CLI::Range(1, 10000000));
+    app->add_option("--seed", seed, "With --fit: random seed of the training rays (default 1)");
   }
   CompileOptions options() const {
     CompileOptions o;
@@ -92,6 +101,10 @@ struct CompileFlags {
     o.prune_apertures = prune_apertures;
     o.aperture_degree = aperture_degree;
     o.prune_um = prune_um;
+    o.fit = fit;
+    o.max_terms = max_terms;
+    o.train_rays = train_rays;
+    o.seed = seed;
     return o;
   }
 };

@@ -10,6 +10,7 @@
 
 #include "base/error.h"
 #include "compile/aperture_pruning.h"
+#include "compile/fit.h"
 #include "optics/lens_trace.h"
 
 namespace polyopt {
@@ -90,7 +91,7 @@ CompiledLens compile_lens(const Lens& lens, const CompileOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   if (options.degree < 1 || options.degree > kMaxDegree)
     throw Error("--degree", fmt::format("must be between 1 and {}, got {}", kMaxDegree, options.degree));
-  check_compile_cost(estimate_compile_cost(lens, options), machine_memory_bytes());
+  if (!options.fit) check_compile_cost(estimate_compile_cost(lens, options), machine_memory_bytes());
   const double lambda0 = std::isnan(options.wavelength_nm) ? lens.wavelength_nm : options.wavelength_nm;
   if (!(lambda0 >= 200 && lambda0 <= 20000))
     throw Error("--wavelength", fmt::format("must be between 200 and 20000 nm, got {}", lambda0));
@@ -119,8 +120,10 @@ CompiledLens compile_lens(const Lens& lens, const CompileOptions& options) {
     first_aperture = 1;
     traced_image_distance = 0.0;
   }
-  CompiledLens out = options.spectral ? compile_with<5>(traced, options, lambda0, traced_image_distance, first_aperture)
-                                      : compile_with<4>(traced, options, lambda0, traced_image_distance, first_aperture);
+  CompiledLens out;
+  if (!options.fit)
+    out = options.spectral ? compile_with<5>(traced, options, lambda0, traced_image_distance, first_aperture)
+                           : compile_with<4>(traced, options, lambda0, traced_image_distance, first_aperture);
   out.name = lens.name;
   out.degree = options.degree;
   out.wavelength_nm = lambda0;
@@ -128,7 +131,13 @@ CompiledLens compile_lens(const Lens& lens, const CompileOptions& options) {
   out.lambert = options.lambert;
   out.image_distance_mm = image_distance;
   out.paraxial = para;
-  if (options.aperture_degree > 0 && options.aperture_degree < options.degree)
+  if (options.fit) {
+    out.num_vars = options.spectral ? 5 : 4;
+    int reflections = 0;
+    for (const auto& s : lens.surfaces) reflections += s.reflect;
+    out.output_dir = reflections % 2 ? -1.0 : 1.0;
+    fit_lens(lens, traced, first_aperture, traced_image_distance, options, out);
+  } else if (options.aperture_degree > 0 && options.aperture_degree < options.degree)
     for (Aperture& a : out.apertures) {
       a.x = truncate_terms(a.x, options.aperture_degree);
       a.y = truncate_terms(a.y, options.aperture_degree);

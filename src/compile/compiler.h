@@ -10,6 +10,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -38,6 +39,35 @@ struct CompileOptions {
   /// Drop the terms whose largest contribution over the standard rays is below this many
   /// micrometres (0 = keep all). See prune_terms() in aperture_pruning.h.
   double prune_um = 0;
+  /// Fit every polynomial by least squares to rays traced through the exact tracer over the
+  /// lens's field and pupil, instead of expanding it about the axis (compile/fit.h).
+  bool fit = false;
+  int max_terms = 0;          ///< fit: basis functions per output, chosen greedily (0 = all of the basis)
+  int train_rays = 20000;     ///< fit: rays that pass the lens to train on
+  std::uint64_t seed = 1;     ///< fit: the training rays' random seed (same seed, same blob)
+};
+
+/// The inputs a polynomial system was made for: per variable (x, y, dx, dy, lambda - lambda0),
+/// the range of the training rays of a fit.
+struct InputDomain {
+  bool fitted = false;  ///< false: Taylor expansion, no box
+  std::array<double, 5> lo{}, hi{};
+  /// Whether the input variables `v` (num_vars of them) lie in the box.
+  bool contains(const double* v, int num_vars) const {
+    if (!fitted) return true;
+    for (int i = 0; i < num_vars; ++i)
+      if (!(v[i] >= lo[i] && v[i] <= hi[i])) return false;
+    return true;
+  }
+};
+
+/// What a fit did (compile/fit.h): its training error and cost.
+struct FitSummary {
+  std::size_t train_rays = 0;   ///< rays that pass the lens, trained on
+  std::size_t traced_rays = 0;  ///< all rays traced (blocked ones train the aperture tests)
+  double train_rms_um = NAN;    ///< RMS image-plane error on the training rays
+  double seconds = 0;           ///< tracing and solving
+  bool symmetric = false;       ///< fitted in the rotationally symmetric form
 };
 
 struct Aperture {
@@ -59,8 +89,13 @@ struct CompiledLens {
   SparsePoly modulation;           ///< transmittance (M_F)
   std::vector<Aperture> apertures;
   double output_dir = 1;           ///< sign of dz at the output plane (-1 after an odd number of mirrors)
+  /// How the polynomials were made, and where they hold: a fit is valid over the box of inputs
+  /// it was trained on (x, y, dx, dy[, lambda - lambda0]); a Taylor expansion has no box
+  /// (fitted = false). Stored in the blob.
+  InputDomain domain;
   ParaxialData paraxial;           ///< at lambda0 (not stored in the blob)
   double compile_seconds = 0;      ///< not stored in the blob
+  FitSummary fit;                  ///< not stored in the blob
 };
 
 /// What a compile needs, estimated before it starts from the degree D, the variable count N and

@@ -6,59 +6,10 @@
 #include <functional>
 
 #include "compile/compiler.h"
+#include "compile/ray_aiming.h"
 #include "optics/paraxial.h"
 
 namespace polyopt {
-namespace {
-
-/// Position on the stop plane of the ray, ignoring rims (NaN when the ray fails before it).
-struct StopTracer {
-  Lens to_stop;
-  bool has_stop = false;
-  explicit StopTracer(const Lens& lens) : to_stop(lens) {
-    for (std::size_t i = 0; i < lens.surfaces.size(); ++i)
-      if (lens.surfaces[i].stop) {
-        to_stop.surfaces.resize(i + 1);
-        has_stop = true;
-        break;
-      }
-  }
-  std::array<double, 2> operator()(const RayIn& ray) const {
-    TraceOptions o;
-    o.check_rims = false;
-    o.image_distance_mm = 0.0;
-    const TraceResult r = trace_exact(to_stop, ray, o);
-    if (!r.valid()) return {NAN, NAN};
-    return {r.x, r.y};
-  }
-};
-
-/// Solves for the aiming variables (u, v) that bring the ray to stop point (sx, sy), by Newton's
-/// method with a finite-difference Jacobian. Returns false when it does not converge.
-template <class MakeRay>
-bool aim(const StopTracer& stop, const MakeRay& make, double sx, double sy, double& u, double& v) {
-  for (int it = 0; it < 30; ++it) {
-    const auto p = stop(make(u, v));
-    if (std::isnan(p[0])) return false;
-    const double ex = p[0] - sx, ey = p[1] - sy;
-    if (std::hypot(ex, ey) < 1e-9) return true;
-    const double h = 1e-6 * (1 + std::abs(u) + std::abs(v));
-    const auto pu = stop(make(u + h, v)), pv = stop(make(u, v + h));
-    if (std::isnan(pu[0]) || std::isnan(pv[0])) return false;
-    const double a = (pu[0] - p[0]) / h, b = (pv[0] - p[0]) / h;
-    const double c = (pu[1] - p[1]) / h, d = (pv[1] - p[1]) / h;
-    const double det = a * d - b * c;
-    if (det == 0 || !std::isfinite(det)) return false;
-    double du = (d * ex - b * ey) / det, dv = (-c * ex + a * ey) / det;
-    // Damp large steps: aiming can leave the domain where the ray exists.
-    const double scale = std::max(1.0, std::hypot(du, dv) / (0.25 * (1 + std::abs(u) + std::abs(v)) + 1));
-    u -= du / scale;
-    v -= dv / scale;
-  }
-  return false;
-}
-
-}  // namespace
 
 RaySetOptions ray_set_options_for(const CompiledLens& c, int target_rays) {
   RaySetOptions ro;
@@ -80,10 +31,7 @@ RaySet standard_rays(const Lens& original, const RaySetOptions& options) {
   const ParaxialData para = paraxial(original, lambda0);
   const double half_w = original.sensor_width_mm / 2, half_h = original.sensor_height_mm / 2;
   const double half_diagonal = std::hypot(half_w, half_h);
-  double stop_radius = 0;
-  for (const auto& s : lens.surfaces)
-    if (s.stop) stop_radius = s.semi_diameter;
-  if (!stop.has_stop) stop_radius = lens.surfaces.front().semi_diameter;
+  const double stop_radius = stop.stop_radius();
 
   // Field points: image points along x, y and the diagonal.
   struct Field {
@@ -200,10 +148,7 @@ RaySet standard_rays(const Lens& original, const RaySetOptions& options) {
         double pu = cu, pv = cv;
         if (p[0] != 0 || p[1] != 0) {
           // Walk out from the chief ray in steps so Newton stays in the ray's domain.
-          bool ok = true;
-          for (int step = 1; step <= 4 && ok; ++step)
-            ok = aim(stop, make, p[0] * stop_radius * step / 4, p[1] * stop_radius * step / 4, pu, pv);
-          if (!ok) continue;
+          if (!aim_from_centre(stop, make, p[0] * stop_radius, p[1] * stop_radius, pu, pv)) continue;
         }
         set.rays.push_back(make(pu, pv));
         set.field.push_back(field.fraction);

@@ -1,0 +1,612 @@
+#include "compile/fit.h"
+
+#include <Eigen/Dense>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "base/error.h"
+#include "compile/ray_aiming.h"
+#include "compile/ray_set.h"
+#include "compile/symmetric_form.h"
+#include "optics/lens_trace.h"
+#include "optics/paraxial.h"
+
+namespace polyopt {
+namespace {
+
+/// Uniform numbers in [0, 1) from the 64-bit Mersenne twister, whose sequence the C++ standard
+/// fixes (its distributions it does not: the same seed must give the same blob everywhere).
+class Uniform {
+ public:
+  explicit Uniform(std::uint64_t seed) : engine_(seed) {}
+  double operator()() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }
+  double operator()(double lo, double hi) { return lo + (hi - lo) * (*this)(); }
+
+ private:
+  std::mt19937_64 engine_;
+};
+
+/// One traced training ray.
+struct TrainingRay {
+  std::array<double, 5> in{};   ///< x, y, dx, dy, lambda - lambda0
+  bool passes = false;          ///< through every aperture: the exact tracer's verdict
+  std::array<double, 4> out{};  ///< x, y, dx, dy at the output plane, when it passes
+  double transmittance = 0;
+  std::vector<std::array<double, 2>> hits;  ///< per traced surface, rims ignored; NaN where the ray fails
+};
+
+/// How a ray is made from its field point (f0, f1) and its aiming variables (u, v).
+enum class FieldKind {
+  direction,     ///< object at infinity: field = (dx, dy), aiming = (x, y) on the first vertex plane
+  object_point,  ///< finite object: field = the object point, aiming = (x, y) on the first vertex plane
+  sensor_point,  ///< reverse: field = (x, y) on the sensor, aiming = (dx, dy)
+};
+
+struct Field {
+  FieldKind kind = FieldKind::direction;
+  std::array<double, 2> half{};         ///< half-widths of the box the field points are drawn from
+  double object_distance = 0;           ///< object_point: object to first vertex, mm
+  std::array<double, 2> sensor_half{};  ///< forward: field points whose chief ray lands outside are skipped
+  double entrance_pupil = 0;            ///< paraxial, from the first vertex: the chief ray's first guess
+
+  RayIn make(double f0, double f1, double u, double v, double lambda) const {
+    switch (kind) {
+      case FieldKind::direction: return RayIn{u, v, f0, f1, lambda};
+      case FieldKind::object_point: {
+        const double vx = u - f0, vy = v - f1, n = std::sqrt(vx * vx + vy * vy + object_distance * object_distance);
+        return RayIn{u, v, vx / n, vy / n, lambda};
+      }
+      case FieldKind::sensor_point: return RayIn{f0, f1, u, v, lambda};
+    }
+    return {};
+  }
+  /// A first guess of the chief ray's aiming variables.
+  std::array<double, 2> chief_guess(double f0, double f1) const {
+    switch (kind) {
+      case FieldKind::direction: return {-entrance_pupil * f0, -entrance_pupil * f1};
+      case FieldKind::object_point: {
+        const double t = entrance_pupil / (object_distance + entrance_pupil);
+        return std::isfinite(t) ? std::array<double, 2>{f0 * t, f1 * t} : std::array<double, 2>{0, 0};
+      }
+      case FieldKind::sensor_point: return {0, 0};
+    }
+    return {0, 0};
+  }
+};
+
+/// The field a fit covers: the sensor (reverse), or the box of the field points of the standard
+/// ray set (which aims real chief rays at the sensor's edges and corners), 5 % larger.
+Field field_of(const Lens& lens, const CompiledLens& c) {
+  Field f;
+  const double hw = lens.sensor_width_mm / 2, hh = lens.sensor_height_mm / 2;
+  if (c.reverse) {
+    f.kind = FieldKind::sensor_point;
+    f.half = {1.03 * hw, 1.03 * hh};
+    return f;
+  }
+  f.kind = lens.object_at_infinity ? FieldKind::direction : FieldKind::object_point;
+  f.object_distance = lens.object_distance_mm;
+  f.sensor_half = {1.07 * hw, 1.07 * hh};
+  f.entrance_pupil = std::isfinite(c.paraxial.y.entrance_pupil) ? c.paraxial.y.entrance_pupil : 0.0;
+  RaySetOptions ro;
+  ro.target_rays = 300;
+  ro.wavelength_nm = c.wavelength_nm;
+  ro.image_distance_mm = c.image_distance_mm;
+  const RaySet set = standard_rays(lens, ro);
+  for (const RayIn& r : set.rays) {
+    double p0 = r.dx, p1 = r.dy;
+    if (f.kind == FieldKind::object_point) {
+      const double dz = std::sqrt(1 - r.dx * r.dx - r.dy * r.dy);
+      p0 = r.x - f.object_distance * r.dx / dz;
+      p1 = r.y - f.object_distance * r.dy / dz;
+    }
+    f.half[0] = std::max(f.half[0], std::abs(p0));
+    f.half[1] = std::max(f.half[1], std::abs(p1));
+  }
+  if (set.rays.empty())
+    throw Error("--fit", "no ray of the lens's field could be aimed through its stop: there is nothing to fit");
+  for (double& h : f.half) h *= 1.1;
+  if (f.kind == FieldKind::direction)
+    for (double& h : f.half) h = std::min(h, 0.9995);
+  return f;
+}
+
+/// The wavelengths a spectral fit covers: 400-700 nm, within the range of every glass.
+std::array<double, 2> wavelength_range(const Lens& lens) {
+  std::array<double, 2> r{400, 700};
+  for (const Surface& s : lens.surfaces) {
+    r[0] = std::max(r[0], s.material.min_lambda_nm());
+    r[1] = std::min(r[1], s.material.max_lambda_nm());
+  }
+  return r;
+}
+
+TrainingRay trace_training_ray(const Lens& traced, const RayIn& ray, double image_distance, bool lambert,
+                               double lambda0) {
+  TrainingRay t;
+  t.in = {ray.x, ray.y, ray.dx, ray.dy, ray.lambda_nm - lambda0};
+  TraceOptions o;
+  o.image_distance_mm = image_distance;
+  o.lambert = lambert;
+  const TraceResult r = trace_exact(traced, ray, o);
+  t.passes = r.valid();
+  if (t.passes) {
+    t.out = {r.x, r.y, r.dx, r.dy};
+    t.transmittance = r.transmittance;
+  }
+  // Where the ray meets each surface, rims ignored: what the aperture tests are trained on.
+  t.hits.assign(traced.surfaces.size(), {NAN, NAN});
+  PlaneRay<double> p{ray.x, ray.y, ray.dx, ray.dy, 1.0};
+  const double lambda = ray.lambda_nm;
+  auto index = [lambda](const OpticalMaterial& m) { return m.get_index(lambda); };
+  auto record = [&t](std::size_t i, double x, double y) {
+    t.hits[i] = {x, y};
+    return BlockReason::none;
+  };
+  double transmittance = 1;
+  int at = -1;
+  trace_lens(traced, p, index, image_distance, record, transmittance, at);
+  return t;
+}
+
+/// Field points uniform over the field box, and for each, rays aimed at points uniform over a
+/// disc 8 % larger than the stop, until `options.train_rays` rays pass the lens.
+std::vector<TrainingRay> training_rays(const Lens& traced, const Field& field, const CompiledLens& c,
+                                       double image_distance, const CompileOptions& options,
+                                       const std::array<double, 2>& lambdas) {
+  constexpr int kPerField = 32;
+  const StopTracer stop(traced);
+  const double stop_radius = 1.08 * stop.stop_radius();
+  Uniform uniform(options.seed);
+  std::vector<TrainingRay> rays;
+  std::size_t passing = 0;
+  const std::size_t wanted = static_cast<std::size_t>(std::max(options.train_rays, 1));
+  // Bounded work: a lens whose field points mostly fail gets as many attempts as 20 times the
+  // field points a lens needs where every one succeeds.
+  const std::size_t attempts = 20 * (wanted / kPerField + 1) + 1000;
+  for (std::size_t attempt = 0; attempt < attempts && passing < wanted; ++attempt) {
+    // Half the field points uniform over the box, half uniform in radius (more of them near the
+    // axis): the errors that matter are over the whole field, not only its outer area.
+    double f0, f1;
+    if (attempt % 2 == 0) {
+      f0 = uniform(-field.half[0], field.half[0]);
+      f1 = uniform(-field.half[1], field.half[1]);
+    } else {
+      const double rho = std::sqrt(2.0) * uniform(), phi = 2 * M_PI * uniform();
+      f0 = rho * std::cos(phi) * field.half[0];
+      f1 = rho * std::sin(phi) * field.half[1];
+      if (std::abs(f0) > field.half[0] || std::abs(f1) > field.half[1]) continue;
+    }
+    const double lambda = c.num_vars == 5 ? uniform(lambdas[0], lambdas[1]) : c.wavelength_nm;
+    if (field.kind == FieldKind::direction && !(f0 * f0 + f1 * f1 < 0.999)) continue;
+    auto make = [&](double u, double v) { return field.make(f0, f1, u, v, lambda); };
+    auto [cu, cv] = field.chief_guess(f0, f1);
+    if (!aim(stop, make, 0, 0, cu, cv)) continue;
+    if (field.kind != FieldKind::sensor_point) {
+      TraceOptions o;
+      o.check_rims = false;
+      o.image_distance_mm = image_distance;
+      const TraceResult chief = trace_exact(traced, make(cu, cv), o);
+      if (!chief.valid() || std::abs(chief.x) > field.sensor_half[0] || std::abs(chief.y) > field.sensor_half[1])
+        continue;
+    }
+    for (int k = 0; k < kPerField; ++k) {
+      const double r = stop_radius * std::sqrt(uniform()), phi = 2 * M_PI * uniform();
+      double u = cu, v = cv;
+      if (!aim_from_centre(stop, make, r * std::cos(phi), r * std::sin(phi), u, v, 3)) continue;
+      const RayIn ray = make(u, v);
+      if (!(ray.dx * ray.dx + ray.dy * ray.dy < 1)) continue;
+      rays.push_back(trace_training_ray(traced, ray, image_distance, c.lambert, c.wavelength_nm));
+      passing += rays.back().passes;
+    }
+  }
+  return rays;
+}
+
+/// The rays and the degree an aperture test is fitted with, unless --aperture-degree says.
+constexpr std::size_t kApertureRays = 8000;
+constexpr int kApertureDegree = 7;
+
+// --- Bases ------------------------------------------------------------------------------------
+
+/// The scale of each input variable: the largest |value| over the training rays (positions and
+/// directions by their radius in the symmetric form), so every scaled variable is within [-1, 1].
+using Scales = std::array<double, 5>;
+
+/// Scaled input variables of a ray.
+std::array<double, 5> scaled(const TrainingRay& t, const Scales& s) {
+  return {t.in[0] / s[0], t.in[1] / s[1], t.in[2] / s[2], t.in[3] / s[3], t.in[4] / s[4]};
+}
+
+double ipow(double x, int e) {
+  double r = 1;
+  for (int i = 0; i < e; ++i) r *= x;
+  return r;
+}
+
+/// Invariant monomials rho^a mu^b nu^c dl^e of ray degree 2 (a + b + c) + e <= max_degree.
+std::vector<std::array<int, 4>> invariant_basis(int max_degree, bool spectral) {
+  std::vector<std::array<int, 4>> exps;
+  const int last = spectral ? max_degree : 0;
+  for (int a = 0; 2 * a <= max_degree; ++a)
+    for (int b = 0; 2 * (a + b) <= max_degree; ++b)
+      for (int c = 0; 2 * (a + b + c) <= max_degree; ++c)
+        for (int e = 0; e <= last && 2 * (a + b + c) + e <= max_degree; ++e) exps.push_back({a, b, c, e});
+  return exps;
+}
+
+/// The scaled invariants of a ray: rho, mu, nu, dl.
+std::array<double, 4> invariants(const std::array<double, 5>& v) {
+  return {v[0] * v[0] + v[1] * v[1], v[2] * v[2] + v[3] * v[3], v[0] * v[2] + v[1] * v[3], v[4]};
+}
+
+double invariant_monomial(const std::array<double, 4>& inv, const std::array<int, 4>& e) {
+  return ipow(inv[0], e[0]) * ipow(inv[1], e[1]) * ipow(inv[2], e[2]) * ipow(inv[3], e[3]);
+}
+
+/// What an invariant monomial's coefficient is divided by to undo the scaling: the scale of each
+/// ray variable to the power it appears with (rho = x^2 + y^2 counts position twice, ...).
+double invariant_scale(const std::array<int, 4>& e, const Scales& s) {
+  return ipow(s[0], 2 * e[0] + e[2]) * ipow(s[2], 2 * e[1] + e[2]) * ipow(s[4], e[3]);
+}
+
+/// Ray monomials x^e0 y^e1 dx^e2 dy^e3 dl^e4 of total degree <= max_degree whose degree in
+/// (x, dx) has parity px and in (y, dy) parity py: what the lens's mirror planes x = 0 and y = 0
+/// allow (x' is odd in (x, dx) and even in (y, dy), a scalar is even in both).
+std::vector<std::array<int, 5>> parity_basis(int max_degree, int num_vars, int px, int py) {
+  std::vector<std::array<int, 5>> exps;
+  const int last = num_vars == 5 ? max_degree : 0;
+  for (int d = 0; d <= max_degree; ++d)
+    for (int a = d; a >= 0; --a)
+      for (int b = d - a; b >= 0; --b)
+        for (int c = d - a - b; c >= 0; --c)
+          for (int e = std::min(d - a - b - c, last); e >= 0; --e) {
+            const int f = d - a - b - c - e;
+            if (num_vars == 4 && e != 0) continue;
+            if ((a + c) % 2 != px || (b + f) % 2 != py) continue;
+            exps.push_back({a, b, c, f, e});
+          }
+  return exps;
+}
+
+// --- Least squares ----------------------------------------------------------------------------
+
+/// The `k` columns of `m` that fit `t` best when chosen one at a time, each the column that most
+/// reduces the residual once orthogonalised against those already chosen (orthogonal least
+/// squares); in increasing order.
+std::vector<int> select_columns(const Eigen::MatrixXd& m, const Eigen::VectorXd& t, int k) {
+  Eigen::MatrixXd residual_columns = m;
+  Eigen::VectorXd r = t;
+  const Eigen::VectorXd initial = m.colwise().squaredNorm().transpose();
+  Eigen::VectorXd norm2 = initial;
+  std::vector<bool> used(static_cast<std::size_t>(m.cols()), false);
+  std::vector<int> chosen;
+  for (int step = 0; step < k; ++step) {
+    const Eigen::VectorXd correlation = residual_columns.transpose() * r;
+    int best = -1;
+    double best_score = -1;
+    for (Eigen::Index j = 0; j < m.cols(); ++j) {
+      // A column already spanned by the chosen ones (to round-off) can add nothing.
+      if (used[j] || !(norm2[j] > 1e-20 * initial[j]) || initial[j] == 0) continue;
+      const double score = correlation[j] * correlation[j] / norm2[j];
+      if (score > best_score) {
+        best_score = score;
+        best = static_cast<int>(j);
+      }
+    }
+    if (best < 0) break;
+    used[best] = true;
+    chosen.push_back(best);
+    const Eigen::VectorXd q = residual_columns.col(best) / std::sqrt(norm2[best]);
+    r -= q * q.dot(r);
+    const Eigen::RowVectorXd projection = q.transpose() * residual_columns;
+    residual_columns -= q * projection;
+    norm2 = residual_columns.colwise().squaredNorm().transpose();
+  }
+  std::sort(chosen.begin(), chosen.end());
+  return chosen;
+}
+
+/// Least-squares coefficients of `m` for each column of `targets`: every column of the basis, or
+/// with max_terms the greedy selection per target. Column-pivoting Householder QR.
+/// Householder QR (blocked, fast) when the basis is well determined on the rays; column pivoting
+/// when it is not (a basis function the rays do not tell from the others).
+Eigen::MatrixXd qr_solve(const Eigen::MatrixXd& m, const Eigen::MatrixXd& targets) {
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(m);
+  const auto diagonal = qr.matrixQR().diagonal().cwiseAbs();
+  if (diagonal.size() > 0 && diagonal.minCoeff() > 1e-10 * diagonal.maxCoeff()) return qr.solve(targets);
+  return m.colPivHouseholderQr().solve(targets);
+}
+
+Eigen::MatrixXd solve_least_squares(const Eigen::MatrixXd& m, const Eigen::MatrixXd& targets, int max_terms) {
+  if (max_terms <= 0 || max_terms >= m.cols()) return qr_solve(m, targets);
+  Eigen::MatrixXd c = Eigen::MatrixXd::Zero(m.cols(), targets.cols());
+  for (Eigen::Index k = 0; k < targets.cols(); ++k) {
+    const std::vector<int> chosen = select_columns(m, targets.col(k), max_terms);
+    Eigen::MatrixXd sub(m.rows(), static_cast<Eigen::Index>(chosen.size()));
+    for (std::size_t j = 0; j < chosen.size(); ++j) sub.col(static_cast<Eigen::Index>(j)) = m.col(chosen[j]);
+    const Eigen::VectorXd s = qr_solve(sub, targets.col(k));
+    for (std::size_t j = 0; j < chosen.size(); ++j) c(chosen[j], k) = s[static_cast<Eigen::Index>(j)];
+  }
+  return c;
+}
+
+/// The largest |value| of a target, so that every target is solved at a scale near 1.
+double target_scale(const Eigen::MatrixXd& t) {
+  const double s = t.cwiseAbs().maxCoeff();
+  return s > 0 && std::isfinite(s) ? s : 1.0;
+}
+
+// --- The symmetric form -----------------------------------------------------------------------
+
+/// Fits vector outputs (fx, fy) = a (x, y) + b (dx, dy), one per column pair of `targets` (rows
+/// 2 per ray: the x component, then y), over the rays `rows`.
+std::vector<RadialPair> fit_pairs(const std::vector<TrainingRay>& rays, const std::vector<std::size_t>& rows,
+                                  const std::vector<std::array<double, 2>>& targets_x_y, std::size_t outputs,
+                                  int degree, bool spectral, const Scales& s, int max_terms,
+                                  double* first_residual2 = nullptr) {
+  const auto basis = invariant_basis(degree - 1, spectral);
+  const Eigen::Index nb = static_cast<Eigen::Index>(basis.size()), n = static_cast<Eigen::Index>(rows.size());
+  Eigen::MatrixXd m(2 * n, 2 * nb);
+  Eigen::MatrixXd t(2 * n, static_cast<Eigen::Index>(outputs));
+  for (Eigen::Index r = 0; r < n; ++r) {
+    const auto v = scaled(rays[rows[r]], s);
+    const auto inv = invariants(v);
+    for (Eigen::Index j = 0; j < nb; ++j) {
+      const double mono = invariant_monomial(inv, basis[j]);
+      m(r, j) = mono * v[0];
+      m(r, nb + j) = mono * v[2];
+      m(n + r, j) = mono * v[1];
+      m(n + r, nb + j) = mono * v[3];
+    }
+    for (std::size_t k = 0; k < outputs; ++k) {
+      t(r, static_cast<Eigen::Index>(k)) = targets_x_y[r * outputs + k][0];
+      t(n + r, static_cast<Eigen::Index>(k)) = targets_x_y[r * outputs + k][1];
+    }
+  }
+  std::vector<RadialPair> pairs;
+  for (std::size_t k = 0; k < outputs; ++k) {
+    const Eigen::VectorXd target = t.col(static_cast<Eigen::Index>(k));
+    const double ts = target_scale(target);
+    const Eigen::VectorXd c = solve_least_squares(m, target / ts, max_terms);
+    if (k == 0 && first_residual2) *first_residual2 = (ts * (m * c) - target).squaredNorm();
+    RadialPair p;
+    const int ni = spectral ? 4 : 3;
+    p.a.num_vars = p.b.num_vars = ni;
+    for (Eigen::Index j = 0; j < nb; ++j) {
+      const double scale = invariant_scale(basis[j], s);
+      auto add = [&](SparsePoly& poly, double coefficient) {
+        if (coefficient == 0) return;
+        poly.coefficients.push_back(coefficient);
+        for (int i = 0; i < ni; ++i) poly.exponents.push_back(static_cast<std::uint8_t>(basis[j][i]));
+      };
+      add(p.a, ts * c[j] / (scale * s[0]));
+      add(p.b, ts * c[nb + j] / (scale * s[2]));
+    }
+    pairs.push_back(std::move(p));
+  }
+  return pairs;
+}
+
+SparsePoly fit_scalar_invariant(const std::vector<TrainingRay>& rays, const std::vector<std::size_t>& rows,
+                                const std::vector<double>& target_values, int degree, bool spectral, const Scales& s,
+                                int max_terms) {
+  const auto basis = invariant_basis(degree, spectral);
+  const Eigen::Index nb = static_cast<Eigen::Index>(basis.size()), n = static_cast<Eigen::Index>(rows.size());
+  Eigen::MatrixXd m(n, nb);
+  Eigen::VectorXd t(n);
+  for (Eigen::Index r = 0; r < n; ++r) {
+    const auto inv = invariants(scaled(rays[rows[r]], s));
+    for (Eigen::Index j = 0; j < nb; ++j) m(r, j) = invariant_monomial(inv, basis[j]);
+    t[r] = target_values[r];
+  }
+  const double ts = target_scale(t);
+  const Eigen::VectorXd c = solve_least_squares(m, t / ts, max_terms);
+  SparsePoly p;
+  p.num_vars = spectral ? 4 : 3;
+  for (Eigen::Index j = 0; j < nb; ++j) {
+    if (c[j] == 0) continue;
+    p.coefficients.push_back(ts * c[j] / invariant_scale(basis[j], s));
+    for (int i = 0; i < p.num_vars; ++i) p.exponents.push_back(static_cast<std::uint8_t>(basis[j][i]));
+  }
+  return p;
+}
+
+// --- The general form -------------------------------------------------------------------------
+
+/// Fits scalar functions of the ray in the parity basis (px, py), one per column of `targets`.
+std::vector<SparsePoly> fit_general(const std::vector<TrainingRay>& rays, const std::vector<std::size_t>& rows,
+                                    const Eigen::MatrixXd& targets, int degree, int num_vars, int px, int py,
+                                    const Scales& s, int max_terms, double* first_residual2 = nullptr) {
+  const auto basis = parity_basis(degree, num_vars, px, py);
+  const Eigen::Index nb = static_cast<Eigen::Index>(basis.size()), n = static_cast<Eigen::Index>(rows.size());
+  Eigen::MatrixXd m(n, nb);
+  for (Eigen::Index r = 0; r < n; ++r) {
+    const auto v = scaled(rays[rows[r]], s);
+    for (Eigen::Index j = 0; j < nb; ++j) {
+      double mono = 1;
+      for (int i = 0; i < 5; ++i) mono *= ipow(v[i], basis[j][i]);
+      m(r, j) = mono;
+    }
+  }
+  std::vector<SparsePoly> out;
+  for (Eigen::Index k = 0; k < targets.cols(); ++k) {
+    const Eigen::VectorXd target = targets.col(k);
+    const double ts = target_scale(target);
+    const Eigen::VectorXd c = solve_least_squares(m, target / ts, max_terms);
+    if (k == 0 && first_residual2) *first_residual2 = (ts * (m * c) - target).squaredNorm();
+    SparsePoly p;
+    p.num_vars = num_vars;
+    for (Eigen::Index j = 0; j < nb; ++j) {
+      if (c[j] == 0) continue;
+      double scale = 1;
+      for (int i = 0; i < 5; ++i) scale *= ipow(s[i], basis[j][i]);
+      p.coefficients.push_back(ts * c[j] / scale);
+      for (int i = 0; i < num_vars; ++i) p.exponents.push_back(static_cast<std::uint8_t>(basis[j][i]));
+    }
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+}  // namespace
+
+
+void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, double traced_image_distance,
+              const CompileOptions& options, CompiledLens& out) {
+  const auto start = std::chrono::steady_clock::now();
+  if (options.train_rays < 1 || options.train_rays > 10'000'000)
+    throw Error("--train-rays", fmt::format("must be between 1 and 10000000, got {}", options.train_rays));
+  if (options.max_terms < 0) throw Error("--max-terms", fmt::format("must be >= 0, got {}", options.max_terms));
+  const int D = out.degree, N = out.num_vars;
+  const bool spectral = N == 5;
+  bool rotational = true;
+  for (const Surface& s : traced.surfaces) rotational = rotational && s.profile == Profile::rotational;
+
+  const Field field = field_of(lens, out);
+  const std::vector<TrainingRay> rays =
+      training_rays(traced, field, out, traced_image_distance, options, wavelength_range(lens));
+  std::vector<std::size_t> passing;
+  for (std::size_t i = 0; i < rays.size(); ++i)
+    if (rays[i].passes) passing.push_back(i);
+  // Enough rays to determine the largest basis several times over.
+  const std::size_t unknowns =
+      rotational ? 2 * invariant_basis(D - 1, spectral).size() : parity_basis(D, N, 1, 0).size();
+  if (passing.size() < 3 * unknowns)
+    throw Error("--fit", fmt::format("only {} of {} traced rays pass the lens, too few for {} unknowns at degree {} "
+                                     "(raise --train-rays or lower --degree)",
+                                     passing.size(), rays.size(), unknowns, D));
+
+  // Scales: positions and directions by their largest radius (one scale per pair keeps the
+  // invariants exact), the wavelength by its largest offset from lambda0.
+  Scales s{1e-300, 1e-300, 1e-300, 1e-300, 1.0};
+  for (const TrainingRay& r : rays) {
+    s[0] = std::max(s[0], std::hypot(r.in[0], r.in[1]));
+    s[2] = std::max(s[2], std::hypot(r.in[2], r.in[3]));
+    s[4] = std::max(s[4], std::abs(r.in[4]));
+  }
+  s[1] = s[0];
+  s[3] = s[2];
+
+  // The apertures, and the rays each is trained on: those that reach it past every earlier one
+  // (with a 5 % margin, so a test is right a little beyond where an earlier one blocks).
+  out.apertures.clear();
+  std::vector<std::vector<std::size_t>> aperture_rows;
+  std::vector<std::size_t> reaching(rays.size());
+  for (std::size_t i = 0; i < rays.size(); ++i) reaching[i] = i;
+  for (std::size_t i = first_aperture; i < traced.surfaces.size(); ++i) {
+    Aperture a;
+    a.surface = static_cast<int>(i - first_aperture);
+    a.stop = traced.surfaces[i].stop;
+    a.radius = traced.surfaces[i].semi_diameter;
+    out.apertures.push_back(std::move(a));
+    std::vector<std::size_t> rows, next;
+    for (std::size_t r : reaching) {
+      const auto& h = rays[r].hits[i];
+      if (!std::isfinite(h[0]) || !std::isfinite(h[1])) continue;
+      rows.push_back(r);
+      if (h[0] * h[0] + h[1] * h[1] <= std::pow(1.05 * traced.surfaces[i].semi_diameter, 2)) next.push_back(r);
+    }
+    // A rim test needs less than the image: a few thousand rays determine it (evenly thinned, so
+    // the same seed gives the same rows).
+    if (rows.size() > kApertureRays) {
+      std::vector<std::size_t> thinned;
+      for (std::size_t k = 0; k < kApertureRays; ++k) thinned.push_back(rows[k * rows.size() / kApertureRays]);
+      rows = std::move(thinned);
+    }
+    aperture_rows.push_back(std::move(rows));
+    reaching = std::move(next);
+  }
+  // A rim test decides only the rays within its error of the rim: degree 7 puts that error in
+  // micrometres on every corpus lens (vignetting agreement >= 99.5 %), at a fraction of the
+  // terms (they are most of a kernel's work).
+  const int aperture_degree = std::min(options.aperture_degree > 0 ? options.aperture_degree : kApertureDegree, D);
+
+  double residual2 = 0;  // of the image position over the rays that pass
+  if (rotational) {
+    SymmetricForm form;
+    form.num_invariants = spectral ? 4 : 3;
+    std::vector<std::array<double, 2>> main_targets;
+    std::vector<double> transmittance;
+    for (std::size_t r : passing) {
+      main_targets.push_back({rays[r].out[0], rays[r].out[1]});
+      main_targets.push_back({rays[r].out[2], rays[r].out[3]});
+      transmittance.push_back(rays[r].transmittance);
+    }
+    const auto pairs = fit_pairs(rays, passing, main_targets, 2, D, spectral, s, options.max_terms, &residual2);
+    form.position = pairs[0];
+    form.direction = pairs[1];
+    form.transmittance = fit_scalar_invariant(rays, passing, transmittance, D, spectral, s, options.max_terms);
+    for (std::size_t a = 0; a < out.apertures.size(); ++a) {
+      const std::size_t i = first_aperture + a;
+      std::vector<std::array<double, 2>> hits;
+      for (std::size_t r : aperture_rows[a]) hits.push_back(rays[r].hits[i]);
+      if (aperture_rows[a].size() < 3 * 2 * invariant_basis(aperture_degree - 1, spectral).size()) {
+        // Too few rays reach it to fit anything: it is never the one that decides.
+        form.apertures.push_back(RadialPair{SparsePoly{form.num_invariants, {}, {}},
+                                            SparsePoly{form.num_invariants, {}, {}}});
+        continue;
+      }
+      form.apertures.push_back(
+          fit_pairs(rays, aperture_rows[a], hits, 1, aperture_degree, spectral, s, options.max_terms)[0]);
+    }
+    expand_symmetric_form(form, out);
+  } else {
+    const Eigen::Index n = static_cast<Eigen::Index>(passing.size());
+    Eigen::MatrixXd tx(n, 2), ty(n, 2), tt(n, 1);
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const TrainingRay& r = rays[passing[k]];
+      tx(k, 0) = r.out[0];
+      tx(k, 1) = r.out[2];
+      ty(k, 0) = r.out[1];
+      ty(k, 1) = r.out[3];
+      tt(k, 0) = r.transmittance;
+    }
+    double residual2_y = 0;
+    const auto fx = fit_general(rays, passing, tx, D, N, 1, 0, s, options.max_terms, &residual2);
+    const auto fy = fit_general(rays, passing, ty, D, N, 0, 1, s, options.max_terms, &residual2_y);
+    residual2 += residual2_y;
+    out.main = {fx[0], fy[0], fx[1], fy[1]};
+    out.modulation = fit_general(rays, passing, tt, D, N, 0, 0, s, options.max_terms)[0];
+    for (std::size_t a = 0; a < out.apertures.size(); ++a) {
+      const std::size_t i = first_aperture + a;
+      const auto& rows = aperture_rows[a];
+      if (rows.size() < 3 * parity_basis(aperture_degree, N, 1, 0).size()) {
+        out.apertures[a].x = out.apertures[a].y = SparsePoly{N, {}, {}};
+        continue;
+      }
+      const Eigen::Index m = static_cast<Eigen::Index>(rows.size());
+      Eigen::MatrixXd hx(m, 1), hy(m, 1);
+      for (Eigen::Index k = 0; k < m; ++k) {
+        hx(k, 0) = rays[rows[k]].hits[i][0];
+        hy(k, 0) = rays[rows[k]].hits[i][1];
+      }
+      out.apertures[a].x = fit_general(rays, rows, hx, aperture_degree, N, 1, 0, s, options.max_terms)[0];
+      out.apertures[a].y = fit_general(rays, rows, hy, aperture_degree, N, 0, 1, s, options.max_terms)[0];
+    }
+  }
+
+  // The domain: the box of the inputs of the rays that pass.
+  out.domain.fitted = true;
+  out.domain.lo.fill(INFINITY);
+  out.domain.hi.fill(-INFINITY);
+  for (std::size_t r : passing)
+    for (int v = 0; v < 5; ++v) {
+      out.domain.lo[v] = std::min(out.domain.lo[v], rays[r].in[v]);
+      out.domain.hi[v] = std::max(out.domain.hi[v], rays[r].in[v]);
+    }
+
+  out.fit.train_rays = passing.size();
+  out.fit.traced_rays = rays.size();
+  out.fit.train_rms_um = 1000.0 * std::sqrt(residual2 / static_cast<double>(passing.size()));
+  out.fit.symmetric = rotational;
+  out.fit.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace polyopt
