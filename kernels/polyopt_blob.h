@@ -34,13 +34,14 @@
 #define POLYOPT_BLOB_DEF extern
 #endif
 
-#define POLYOPT_BLOB_VERSION 1u
+#define POLYOPT_BLOB_VERSION 2u
 #define POLYOPT_BLOB_BYTE_ORDER_MARK 0x01020304u
 #define POLYOPT_BLOB_HEADER_SIZE 68u   /* fixed header, before the name */
 #define POLYOPT_BLOB_CHECKSUM_SIZE 8u  /* FNV-1a 64 at the end */
 #define POLYOPT_BLOB_MAX_DEGREE 15
 #define POLYOPT_BLOB_FLAG_REVERSE 0x1u
 #define POLYOPT_BLOB_FLAG_LAMBERT 0x2u
+#define POLYOPT_BLOB_FLAG_FITTED 0x4u   /* fitted polynomials: the domain follows the apertures */
 #define POLYOPT_BLOB_APERTURE_FLAG_STOP 0x1u
 #define POLYOPT_BLOB_MESSAGE_SIZE 256  /* enough for every message */
 
@@ -89,6 +90,11 @@ typedef struct polyopt_blob {
   polyopt_blob_poly modulation;
   uint32_t num_apertures;
   const polyopt_blob_aperture* apertures;
+  /* A fitted blob (fitted = 1) holds only over the box of inputs it was fitted on:
+   * domain_lo[v] <= x[v] <= domain_hi[v] for its num_vars variables (x, y, dx, dy[, lambda -
+   * lambda0]). polyopt_blob_eval still evaluates rays outside it; polyopt_blob_in_domain tells. */
+  int fitted;
+  double domain_lo[5], domain_hi[5];
   void* storage;             /* the one allocation behind every array; see polyopt_blob_free */
 } polyopt_blob;
 
@@ -106,6 +112,10 @@ POLYOPT_BLOB_DEF uint64_t polyopt_blob_fnv1a64(const void* data, size_t size);
 
 /* The polynomial at x[0 .. num_vars): the sum over terms of coefficient * prod x[v]^e[v]. */
 POLYOPT_BLOB_DEF double polyopt_blob_poly_eval(const polyopt_blob_poly* poly, int num_vars, const double* x);
+
+/* 1 when the ray (x, y, dx, dy, lambda_nm) lies in the domain the blob was fitted on (always for
+ * Taylor blobs), 0 otherwise. */
+POLYOPT_BLOB_DEF int polyopt_blob_in_domain(const polyopt_blob* blob, const double in[5]);
 
 /* Traces one ray (x, y, dx, dy, lambda_nm) with the blob's polynomials, as the generated OpenCL C
  * does: the ray is blocked when it is invalid (dx^2 + dy^2 >= 1 or a non-finite component), when
@@ -144,6 +154,7 @@ typedef struct polyopt_blob__reader {
   const unsigned char* bytes;
   size_t pos, end;
   int num_vars, degree;
+  int fitted;             /* the domain follows the apertures */
   int fill;
   char* message;
   size_t message_size;
@@ -326,6 +337,22 @@ static int polyopt_blob__read_content(polyopt_blob__reader* r, polyopt_blob* blo
     snprintf(what, sizeof what, "aperture %lu y", (unsigned long)a);
     if ((status = polyopt_blob__read_poly(r, what, &ap->y)) != POLYOPT_BLOB_OK) return status;
   }
+  if (r->fitted) {
+    int v;
+    double lo[5], hi[5];
+    for (v = 0; v < r->num_vars; ++v)
+      if ((status = polyopt_blob__read_f64(r, "the domain", &lo[v])) != POLYOPT_BLOB_OK) return status;
+    for (v = 0; v < r->num_vars; ++v)
+      if ((status = polyopt_blob__read_f64(r, "the domain", &hi[v])) != POLYOPT_BLOB_OK) return status;
+    for (v = 0; v < r->num_vars; ++v) {
+      if (!(isfinite(lo[v]) && isfinite(hi[v]) && lo[v] <= hi[v]))
+        return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "domain of variable %d: [%g, %g] is not a finite range",
+                                  v, lo[v], hi[v]);
+      blob->domain_lo[v] = lo[v];
+      blob->domain_hi[v] = hi[v];
+    }
+    blob->fitted = 1;
+  }
   if (r->pos != r->end)
     return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%lu unexpected bytes after the last aperture",
                               (unsigned long)(r->end - r->pos));
@@ -403,8 +430,8 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
   if (degree < 1 || degree > POLYOPT_BLOB_MAX_DEGREE)
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT, "degree %lu is out of range (1 to %d)",
                               (unsigned long)degree, POLYOPT_BLOB_MAX_DEGREE);
-  if ((flags & ~(POLYOPT_BLOB_FLAG_REVERSE | POLYOPT_BLOB_FLAG_LAMBERT)) != 0)
-    return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT, "unknown flags 0x%lx (reverse 0x1, lambert 0x2)",
+  if ((flags & ~(POLYOPT_BLOB_FLAG_REVERSE | POLYOPT_BLOB_FLAG_LAMBERT | POLYOPT_BLOB_FLAG_FITTED)) != 0)
+    return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT, "unknown flags 0x%lx (reverse 0x1, lambert 0x2, fitted 0x4)",
                               (unsigned long)flags);
   if (!(isfinite(lambda0) && lambda0 > 0))
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT, "lambda0 %g nm is not a positive finite wavelength",
@@ -422,6 +449,7 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
   /* First pass: validate the content and count what it needs. */
   r.num_vars = (int)num_vars;
   r.degree = (int)degree;
+  r.fitted = (flags & POLYOPT_BLOB_FLAG_FITTED) != 0;
   r.pos = POLYOPT_BLOB_HEADER_SIZE - 4; /* the name length is the last header field */
   r.end = size - POLYOPT_BLOB_CHECKSUM_SIZE;
   r.seen = (unsigned char*)calloc((size_t)1 << (4 * num_vars - 3), 1);
@@ -480,6 +508,16 @@ POLYOPT_BLOB_DEF double polyopt_blob_poly_eval(const polyopt_blob_poly* poly, in
     sum += m;
   }
   return sum;
+}
+
+POLYOPT_BLOB_DEF int polyopt_blob_in_domain(const polyopt_blob* blob, const double in[5]) {
+  int v;
+  if (!blob->fitted) return 1;
+  for (v = 0; v < blob->num_vars; ++v) {
+    const double x = v == 4 ? in[4] - blob->lambda0_nm : in[v];
+    if (!(x >= blob->domain_lo[v] && x <= blob->domain_hi[v])) return 0;
+  }
+  return 1;
 }
 
 POLYOPT_BLOB_DEF int polyopt_blob_eval(const polyopt_blob* blob, const double in[5], double out[4],

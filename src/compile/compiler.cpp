@@ -15,6 +15,14 @@
 
 namespace polyopt {
 
+std::string InputDomain::describe(int num_vars) const {
+  static const char* const kNames[5] = {"x", "y", "dx", "dy", "lambda - lambda0"};
+  std::string text;
+  for (int v = 0; v < num_vars && v < 5; ++v)
+    text += fmt::format("{}{} in [{:.9g}, {:.9g}]", v ? ", " : "", kNames[v], lo[v], hi[v]);
+  return text;
+}
+
 Lens reversed_lens(const Lens& lens, double image_distance_mm) {
   // Mirror z: z' = -z. Every sag changes sign (radius and A terms negate, k stays), the surfaces
   // come in the opposite order, and each medium after a surface is the one before it originally.

@@ -59,6 +59,8 @@ struct InputDomain {
       if (!(v[i] >= lo[i] && v[i] <= hi[i])) return false;
     return true;
   }
+  /// "x in [-12.5, 12.5], y in [...], ..." for the first num_vars variables.
+  std::string describe(int num_vars) const;
 };
 
 /// What a fit did (compile/fit.h): its training error and cost.

@@ -602,6 +602,12 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
       out.domain.hi[v] = std::max(out.domain.hi[v], rays[r].in[v]);
     }
 
+  // The lens is mirror symmetric in x and y, and so is the domain it holds over.
+  for (int v = 0; v < 4; ++v) {
+    const double m = std::max(std::abs(out.domain.lo[v]), std::abs(out.domain.hi[v]));
+    out.domain.lo[v] = -m;
+    out.domain.hi[v] = m;
+  }
   out.fit.train_rays = passing.size();
   out.fit.traced_rays = rays.size();
   out.fit.train_rms_um = 1000.0 * std::sqrt(residual2 / static_cast<double>(passing.size()));

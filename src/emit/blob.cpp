@@ -111,6 +111,12 @@ void check_storable(const CompiledLens& lens, const std::string& where) {
   if (lens.name.find('\0') != std::string::npos) throw Error(where, "the name contains a NUL byte");
   if (lens.name.size() > std::numeric_limits<std::uint32_t>::max() / 2)
     throw Error(where, fmt::format("the name has {} bytes, too many for a blob", lens.name.size()));
+  if (lens.domain.fitted)
+    for (int v = 0; v < lens.num_vars; ++v)
+      if (!(std::isfinite(lens.domain.lo[v]) && std::isfinite(lens.domain.hi[v]) &&
+            lens.domain.lo[v] <= lens.domain.hi[v]))
+        throw Error(where, fmt::format("domain of variable {}: [{}, {}] is not a finite range", v, lens.domain.lo[v],
+                                       lens.domain.hi[v]));
   for (int i = 0; i < 4; ++i) check_poly(lens.main[i], lens, kMainNames[i], where);
   check_poly(lens.modulation, lens, "modulation", where);
   if (lens.apertures.size() > std::numeric_limits<std::uint32_t>::max())
@@ -135,7 +141,8 @@ std::string write_blob(const CompiledLens& lens) {
   w.u64(0);  // the total length, patched below
   w.u32(static_cast<std::uint32_t>(lens.num_vars));
   w.u32(static_cast<std::uint32_t>(lens.degree));
-  w.u32((lens.reverse ? POLYOPT_BLOB_FLAG_REVERSE : 0u) | (lens.lambert ? POLYOPT_BLOB_FLAG_LAMBERT : 0u));
+  w.u32((lens.reverse ? POLYOPT_BLOB_FLAG_REVERSE : 0u) | (lens.lambert ? POLYOPT_BLOB_FLAG_LAMBERT : 0u) |
+        (lens.domain.fitted ? POLYOPT_BLOB_FLAG_FITTED : 0u));
   w.u32(static_cast<std::uint32_t>(lens.apertures.size()));
   w.f64(lens.wavelength_nm);
   w.f64(lens.image_distance_mm);
@@ -150,6 +157,10 @@ std::string write_blob(const CompiledLens& lens) {
     w.f64(ap.radius);
     w.poly(ap.x);
     w.poly(ap.y);
+  }
+  if (lens.domain.fitted) {
+    for (int v = 0; v < lens.num_vars; ++v) w.f64(lens.domain.lo[v]);
+    for (int v = 0; v < lens.num_vars; ++v) w.f64(lens.domain.hi[v]);
   }
 
   // The length covers the checksum too; the checksum covers everything before it.
@@ -189,6 +200,12 @@ CompiledLens read_blob(const std::string& bytes, const std::string& where) {
     ap.y = to_sparse(in.y, blob.num_vars);
     lens.apertures.push_back(std::move(ap));
   }
+  lens.domain.fitted = blob.fitted != 0;
+  if (lens.domain.fitted)
+    for (int v = 0; v < blob.num_vars; ++v) {
+      lens.domain.lo[v] = blob.domain_lo[v];
+      lens.domain.hi[v] = blob.domain_hi[v];
+    }
   return lens;
 }
 

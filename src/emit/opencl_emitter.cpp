@@ -348,6 +348,13 @@ std::string emit_opencl(const CompiledLens& lens, const EmitOptions& options) {
                    lens.reverse ? "from the image to the object side (reverse)" : "from the object to the image side",
                    number(lens.image_distance_mm), lens.output_dir > 0 ? "+1" : "-1",
                    lens.lambert ? "; the transmittance includes the Lambertian cosine" : ""));
+  if (lens.domain.fitted) {
+    // A fit holds where it was trained: say where, so a renderer can keep its rays inside.
+    line("// Fitted by least squares to exactly traced rays (polyopt compile --fit), valid over the inputs");
+    line(fmt::format("// {}.", lens.domain.describe(nv)));
+  } else {
+    line("// Taylor expansion about the axis ray.");
+  }
   line(fmt::format("// Terms: main x {}, y {}, dx {}, dy {}; modulation {}; {} aperture test{}.",
                    nonzero_terms(lens.main[0]), nonzero_terms(lens.main[1]), nonzero_terms(lens.main[2]),
                    nonzero_terms(lens.main[3]), nonzero_terms(lens.modulation), lens.apertures.size(),

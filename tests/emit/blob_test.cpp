@@ -130,7 +130,7 @@ bool is_frame_message(const std::string& m) {
       "lens\\.poly: (not a polyopt blob \\(bad magic\\)"
       "|truncated: expected (at least )?[0-9]+ bytes, got [0-9]+"
       "|trailing data: expected [0-9]+ bytes, got [0-9]+"
-      "|blob format version [0-9]+ is not supported \\(this polyopt reads version 1\\)"
+      "|blob format version [0-9]+ is not supported \\(this polyopt reads version 2\\)"
       "|unsupported byte order \\(mark 0x[0-9a-f]{8}; this polyopt reads little-endian blobs\\)"
       "|length [0-9]+ is below the smallest blob \\(76 bytes\\)"
       "|checksum mismatch \\(the file is damaged\\))");
@@ -251,7 +251,7 @@ TEST_CASE("blob: the frame errors have the documented texts", "[blob]") {
 
   b = good;
   put_u32(b, 8, 7);
-  CHECK(error_of(b) == "lens.poly: blob format version 7 is not supported (this polyopt reads version 1)");
+  CHECK(error_of(b) == "lens.poly: blob format version 7 is not supported (this polyopt reads version 2)");
   b = good;
   put_u32(b, 12, 0x04030201);  // a big-endian writer
   CHECK(error_of(b) == "lens.poly: unsupported byte order (mark 0x04030201; this polyopt reads little-endian blobs)");
@@ -309,7 +309,7 @@ TEST_CASE("blob: content errors name the field and the value", "[blob]") {
   CHECK(patched([](std::string& b) { put_u32(b, 24, 6); }) == "lens.poly: variable count 6 is not supported (4 or 5)");
   CHECK(patched([](std::string& b) { put_u32(b, 28, 0); }) == "lens.poly: degree 0 is out of range (1 to 15)");
   CHECK(patched([](std::string& b) { put_u32(b, 28, 16); }) == "lens.poly: degree 16 is out of range (1 to 15)");
-  CHECK(patched([](std::string& b) { put_u32(b, 32, 4); }) == "lens.poly: unknown flags 0x4 (reverse 0x1, lambert 0x2)");
+  CHECK(patched([](std::string& b) { put_u32(b, 32, 8); }) == "lens.poly: unknown flags 0x8 (reverse 0x1, lambert 0x2, fitted 0x4)");
   CHECK(patched([](std::string& b) { put_u32(b, 36, 1000); }) ==
         "lens.poly: aperture count 1000 does not fit in the " + std::to_string(good.size() - 76) + " bytes of content");
   CHECK(patched([](std::string& b) { put_u32(b, 36, 2); }) == "lens.poly: the content ends inside aperture 1 (at byte " +
@@ -427,7 +427,7 @@ TEST_CASE("blob: the C header reads the blob and evaluates rays as SparsePoly do
     char message[POLYOPT_BLOB_MESSAGE_SIZE];
     REQUIRE(polyopt_blob_read(bytes.data(), bytes.size(), &blob, message, sizeof message) == POLYOPT_BLOB_OK);
     CHECK(std::string(blob.name) == lens.name);
-    CHECK(blob.version == 1);
+    CHECK(blob.version == 2);
     CHECK(blob.num_vars == nv);
     CHECK(blob.degree == lens.degree);
     CHECK(blob.lambda0_nm == lens.wavelength_nm);
