@@ -103,7 +103,12 @@ bool RayCsvReader::next(RayIn& ray) {
     if (!(s < 1.0))
       throw Error(where, fmt::format("direction cosines dx = {}, dy = {} have dx^2 + dy^2 = {:.6g}, which must be < 1",
                                      fields[2], fields[3], s));
-    if (!(v[4] > 0)) throw Error(where, fmt::format("lambda_nm: must be > 0, got {}", fields[4]));
+    if (!(v[4] > 0)) {
+      if (has_lambda_) throw Error(where, fmt::format("lambda_nm: must be > 0, got {}", fields[4]));
+      throw Error(where, fmt::format("no lambda_nm column, and the default wavelength {} nm is not > 0: "
+                                     "add a lambda_nm column",
+                                     default_lambda_));
+    }
     ray = {v[0], v[1], v[2], v[3], v[4]};
     return true;
   }

@@ -14,7 +14,7 @@ namespace polyopt {
 class RayCsvReader {
  public:
   /// `where` names the input in messages ("rays.csv"); `default_lambda_nm` is used when the file
-  /// has no lambda_nm column.
+  /// has no lambda_nm column (a row of such a file is an error when it is not > 0).
   RayCsvReader(std::istream& in, std::string where, double default_lambda_nm);
   /// Reads the next ray; false at the end. Throws Error "file:line: what" on a bad row.
   bool next(RayIn& ray);
