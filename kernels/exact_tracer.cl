@@ -233,7 +233,7 @@ __kernel void trace_exact(__global const real* surfaces, int n_surfaces, real im
         // Snell's law in vector form, and the unpolarised Fresnel transmittance.
         const real eta = n1 / n2;
         const real k2 = R(1.0) - eta * eta * (R(1.0) - mu * mu);
-        if (k2 < R(0.0)) {
+        if (k2 <= R(0.0)) {
           write_blocked(out, REASON_TIR, i);
           return;
         }

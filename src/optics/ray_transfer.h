@@ -194,7 +194,9 @@ BlockReason interface(const Surface& surface, PlaneRay<T>& r, const T& n1, const
   } else {
     const T eta = n1 / n2;
     const T k2 = 1.0 - eta * eta * (1.0 - mu * mu);
-    if (!(constant_part(k2) >= 0)) return BlockReason::total_internal_reflection;
+    // At the critical angle (k2 = 0) the refracted ray would graze the surface with T = 0: the
+    // light is all reflected, and the ray could not be carried back to the vertex plane.
+    if (!(constant_part(k2) > 0)) return BlockReason::total_internal_reflection;
     const T cos_t = sqrt_of(k2);
     const T factor = sign_of(mu) * cos_t - eta * mu;
     ox = eta * r.dx + factor * nx;
