@@ -85,6 +85,7 @@ if(POLYOPT_BUILD_TESTS)
     tests/poly/trunc_poly_test.cpp
     tests/poly/series_test.cpp
     tests/optics/material_test.cpp
+    tests/optics/ray_transfer_test.cpp
     tests/optics/tracer_test.cpp
     tests/optics/elements_test.cpp
     tests/optics/paraxial_test.cpp
