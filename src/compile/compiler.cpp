@@ -8,6 +8,7 @@
 #include <fstream>
 #include <map>
 
+#include "base/binomial.h"
 #include "base/error.h"
 #include "compile/aperture_pruning.h"
 #include "optics/lens_trace.h"
@@ -187,14 +188,9 @@ CompileCost estimate_compile_cost(const Lens& lens, const CompileOptions& option
   c.degree = options.degree;
   c.surfaces = lens.surfaces.size() + (options.reverse ? 1 : 0);  // reverse adds the sensor plane
   // C(n, k) in double: the counts overflow nothing, and the estimate need not be exact.
-  auto binomial = [](int n, int k) {
-    double r = 1;
-    for (int i = 1; i <= k; ++i) r = r * (n - k + i) / i;
-    return r;
-  };
   const int n = c.num_vars, d = std::max(c.degree, 0);
-  const double monomials = binomial(n + d, n);
-  const double pairs = binomial(2 * n + d, 2 * n);
+  const double monomials = binomial<double>(n + d, n);
+  const double pairs = binomial<double>(2 * n + d, 2 * n);
   // The table, its row offsets and per-monomial data; lower-degree indices add about a quarter.
   c.product_table_bytes = 1.25 * (4 * pairs + monomials * (8 + n + 6));
   c.polynomial_bytes = (96.0 + 4.0 * static_cast<double>(c.surfaces)) * monomials * 8;

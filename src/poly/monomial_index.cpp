@@ -5,15 +5,10 @@
 #include <memory>
 #include <mutex>
 
+#include "base/binomial.h"
+
 namespace polyopt {
 namespace {
-
-std::size_t binomial(int n, int k) {
-  if (k < 0 || n < k) return 0;
-  std::size_t result = 1;
-  for (int i = 1; i <= k; ++i) result = result * static_cast<std::size_t>(n - k + i) / static_cast<std::size_t>(i);
-  return result;
-}
 
 std::mutex& index_mutex() {
   static std::mutex m;
@@ -24,7 +19,7 @@ std::mutex& index_mutex() {
 
 std::size_t MonomialIndex::count(int nvars, int d) {
   if (d < 0) return 0;
-  return binomial(nvars + d, nvars);
+  return binomial<std::size_t>(nvars + d, nvars);
 }
 
 const MonomialIndex& MonomialIndex::get(int nvars, int degree) {

@@ -17,6 +17,18 @@
 #include "compile/ray_csv.h"
 #include "emit/blob.h"
 
+// The renderers' reader, for its checksum (static here, so it cannot clash with the library's).
+#define POLYOPT_BLOB_IMPLEMENTATION
+#define POLYOPT_BLOB_STATIC
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wunused-function"
+#endif
+#include "../../kernels/polyopt_blob.h"
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
+
 namespace polyopt::fuzz {
 
 /// A broken invariant the fuzzers check beyond "no crash" (a blob that does not round-trip).
@@ -77,11 +89,7 @@ inline void blob_one(const std::uint8_t* data, std::size_t size) {
   // Offsets of docs/blob-format.md: total length at 16, FNV-1a 64 in the last 8 bytes.
   const std::uint64_t length = size;
   for (int i = 0; i < 8; ++i) bytes[16 + i] = static_cast<char>(static_cast<std::uint8_t>(length >> (8 * i)));
-  std::uint64_t sum = 14695981039346656037ull;
-  for (std::size_t i = 0; i + 8 < size; ++i) {
-    sum ^= static_cast<std::uint8_t>(bytes[i]);
-    sum *= 1099511628211ull;
-  }
+  const std::uint64_t sum = polyopt_blob_fnv1a64(bytes.data(), size - 8);
   for (int i = 0; i < 8; ++i) bytes[size - 8 + i] = static_cast<char>(static_cast<std::uint8_t>(sum >> (8 * i)));
   if (bytes != std::string(reinterpret_cast<const char*>(data), size)) detail::blob_accepted(bytes);
 }
