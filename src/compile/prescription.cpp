@@ -10,6 +10,7 @@
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "base/suggest.h"
+#include "optics/ray_transfer.h"
 
 namespace polyopt {
 namespace {
@@ -210,19 +211,11 @@ Surface parse_surface(const json& v, const std::string& where, const std::string
 }  // namespace
 
 double surface_sag(const Surface& s, double x, double y) {
-  double r2 = x * x + y * y;
-  if (s.profile == Profile::cylindrical_x) r2 = x * x;
-  if (s.profile == Profile::cylindrical_y) r2 = y * y;
-  const double c = s.curvature();
-  const double arg = 1.0 - (1.0 + s.conic) * c * c * r2;
-  if (arg < 0) return NAN;
-  double z = c * r2 / (1.0 + std::sqrt(arg));
-  double power = r2 * r2;
-  for (double a : s.aspheric) {
-    z += a * power;
-    power *= r2;
-  }
-  return z;
+  // The tracer's own sag, so that the checks accept exactly the surfaces it can trace.
+  BlockReason status = BlockReason::none;
+  double z = 0, slope = 0;
+  transfer::sag(s, transfer::rho2(s, x, y), z, slope, status);
+  return status == BlockReason::none ? z : NAN;
 }
 
 void check_lens_geometry(const Lens& lens, const std::string& where) {

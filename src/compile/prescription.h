@@ -17,8 +17,8 @@ Lens load_lens(const std::string& path);
 /// Checks the geometry of a lens built in code (the loader calls this too); `where` prefixes
 /// the messages. Throws Error naming the surface.
 void check_lens_geometry(const Lens& lens, const std::string& where);
-/// Sag of a surface at height r along x (and along y), as in docs/conventions.md; NaN outside
-/// the surface's domain.
+/// Sag of a surface at (x, y), as in docs/conventions.md (transfer::sag of the tracer); NaN
+/// outside the surface's domain and on its edge, where the slope is infinite.
 double surface_sag(const Surface& surface, double x, double y);
 
 }  // namespace polyopt
