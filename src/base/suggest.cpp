@@ -43,12 +43,15 @@ std::vector<std::string> nearest_names(const std::string& name, const std::vecto
 
 std::string did_you_mean(const std::string& name, const std::vector<std::string>& candidates,
                          std::size_t max_count) {
-  const auto near = nearest_names(name, candidates, max_count);
-  if (near.empty()) return "";
+  return did_you_mean(nearest_names(name, candidates, max_count));
+}
+
+std::string did_you_mean(const std::vector<std::string>& suggestions) {
+  if (suggestions.empty()) return "";
   std::string text = " (did you mean ";
-  for (std::size_t i = 0; i < near.size(); ++i) {
+  for (std::size_t i = 0; i < suggestions.size(); ++i) {
     if (i) text += ", ";
-    text += "'" + near[i] + "'";
+    text += "'" + suggestions[i] + "'";
   }
   return text + "?)";
 }

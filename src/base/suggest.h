@@ -18,4 +18,7 @@ std::vector<std::string> nearest_names(const std::string& name, const std::vecto
 std::string did_you_mean(const std::string& name, const std::vector<std::string>& candidates,
                          std::size_t max_count = 3);
 
+/// " (did you mean 'a', 'b'?)" for suggestions chosen by the caller, in their order; "" for none.
+std::string did_you_mean(const std::vector<std::string>& suggestions);
+
 }  // namespace polyopt

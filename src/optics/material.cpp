@@ -4,12 +4,12 @@
 #include <array>
 #include <cassert>
 #include <cctype>
-#include <cstdio>
 #include <cstdlib>
 #include <string_view>
 #include <unordered_map>
 #include <utility>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "base/error.h"
@@ -45,28 +45,6 @@ std::string lookup_key(std::string_view name) {
     key += static_cast<char>(std::toupper(c));
   }
   return key;
-}
-
-/// The shortest decimal text that reads back as `x` ("1.5168", not "1.51680000000000004"),
-/// without an exponent for ordinary magnitudes ("-20", not "-2e+01").
-std::string shortest(double x) {
-  char text[40];
-  int precision = 1;
-  for (; precision < 17; ++precision) {
-    std::snprintf(text, sizeof text, "%.*g", precision, x);
-    if (std::strtod(text, nullptr) == x) break;
-  }
-  if (std::isfinite(x) && std::abs(x) >= 1.0 && std::abs(x) < 1e15)
-    precision = std::max(precision, std::snprintf(nullptr, 0, "%.0f", std::abs(x)));
-  std::snprintf(text, sizeof text, "%.*g", precision, x);
-  return text;
-}
-
-std::string quoted_list(const std::vector<std::string>& names) {
-  if (names.empty()) return "";
-  std::string text = " (did you mean ";
-  for (std::size_t i = 0; i < names.size(); ++i) text += (i ? ", '" : "'") + names[i] + "'";
-  return text + "?)";
 }
 
 /// Orders `candidates` so that, among names equally far from `key`, the ones sharing a longer
@@ -201,30 +179,30 @@ OpticalMaterial::OpticalMaterial(const std::string& name) {
     if (lookup_key(g.maker()) == maker) same_maker.push_back(g.name());
   for (const auto& near : nearest_names(glass_key, by_shared_prefix(glass_key, same_maker)))
     if (suggestions.size() < 3) suggestions.push_back(maker + ":" + near);
-  throw Error("unknown glass '" + name + "'" + quoted_list(suggestions));
+  throw Error("unknown glass '" + name + "'" + did_you_mean(suggestions));
 }
 
 OpticalMaterial OpticalMaterial::constant(double n) {
   if (!(n >= 1.0) || !std::isfinite(n))
-    throw Error("refractive index " + shortest(n) + " is not a finite number of at least 1");
+    throw Error(fmt::format("refractive index {} is not a finite number of at least 1", n));
   OpticalMaterial m;
-  m.name_ = n == 1.0 ? "air" : "n=" + shortest(n);
+  m.name_ = n == 1.0 ? "air" : fmt::format("n={}", n);
   m.coefficients_ = {n};
   return m;
 }
 
 OpticalMaterial OpticalMaterial::from_abbe(double nd, double vd) {
   if (!(nd >= 1.0) || !std::isfinite(nd))
-    throw Error("glass nd = " + shortest(nd) + " is not a finite index of at least 1");
+    throw Error(fmt::format("glass nd = {} is not a finite index of at least 1", nd));
   if (!(vd > 0.0) || !std::isfinite(vd))
-    throw Error("glass vd = " + shortest(vd) + " is not a finite, positive Abbe number");
+    throw Error(fmt::format("glass vd = {} is not a finite, positive Abbe number", vd));
   // n = A + B / L^2 (L in um): n(F) - n(C) = B (1/LF^2 - 1/LC^2) = (nd - 1) / vd fixes B,
   // n(d) = nd fixes A.
   const auto inverse_square = [](double lambda_nm) { return 1.0 / (lambda_nm * 1e-3 * (lambda_nm * 1e-3)); };
   const double b = (nd - 1.0) / vd / (inverse_square(kLambdaF) - inverse_square(kLambdaC));
   const double a = nd - b * inverse_square(kLambdaD);
   OpticalMaterial m;
-  m.name_ = "nd=" + shortest(nd) + ",vd=" + shortest(vd);
+  m.name_ = fmt::format("nd={},vd={}", nd, vd);
   m.formula_ = DispersionFormula::cauchy;
   m.coefficients_ = {a, b};
   return m;
