@@ -344,23 +344,7 @@ struct EvalCommand {
 
 void print_sparse(const char* label, const SparsePoly& p) {
   std::ostringstream os;
-  bool first = true;
-  for (std::size_t t = 0; t < p.num_terms(); ++t) {
-    double c = p.coefficients[t];
-    if (!first) {
-      os << (c < 0 ? " - " : " + ");
-      c = std::abs(c);
-    }
-    os << fmt::format("{}", c);
-    for (int v = 0; v < p.num_vars; ++v) {
-      const int e = p.term_exponents(t)[v];
-      if (e == 0) continue;
-      os << " * x" << v;
-      if (e > 1) os << "^" << e;
-    }
-    first = false;
-  }
-  if (first) os << "0";
+  os << p;
   fmt::print("{} = {}\n", label, os.str());
 }
 

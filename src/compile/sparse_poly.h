@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "poly/format.h"
 #include "poly/trunc_poly.h"
 
 namespace polyopt {
@@ -49,5 +50,12 @@ struct SparsePoly {
     return s;
   }
 };
+
+/// The terms as the polynomial's operator<< writes them: "0.5 * x0^2 + 1 * x0 * x1".
+inline std::ostream& operator<<(std::ostream& os, const SparsePoly& p) {
+  return write_terms(
+      os, p.num_terms(), p.num_vars, [&](std::size_t t) { return p.coefficients[t]; },
+      [&](std::size_t t, int v) { return static_cast<int>(p.term_exponents(t)[v]); });
+}
 
 }  // namespace polyopt
