@@ -91,6 +91,7 @@ if(POLYOPT_BUILD_TESTS)
     tests/optics/paraxial_test.cpp
     tests/optics/supplement_example_test.cpp
     tests/compile/prescription_test.cpp
+    tests/compile/aperture_pruning_test.cpp
     tests/compile/compiler_test.cpp
     tests/compile/ray_csv_test.cpp
     tests/compile/symmetric_form_test.cpp
