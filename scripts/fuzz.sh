@@ -7,7 +7,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${FUZZ_SECONDS:-60}"
-targets=(fuzz_prescription fuzz_rays_csv fuzz_blob)
+targets=(fuzz_prescription fuzz_rays_csv fuzz_blob fuzz_compile)
 
 # clang and its runtime (libFuzzer, the sanitizers), only when missing.
 bash scripts/setup.sh clang libclang-rt-14-dev
@@ -26,8 +26,9 @@ cmake --build build-fuzz -j "$(nproc)" --target "${targets[@]}" > build-fuzz/bui
 # Seed corpora, rebuilt each run; what the fuzzers add goes to build-fuzz/corpus/<target>.
 seeds=build-fuzz/seeds
 rm -rf "$seeds"
-mkdir -p "$seeds"/fuzz_prescription "$seeds"/fuzz_rays_csv "$seeds"/fuzz_blob
+mkdir -p "$seeds"/fuzz_prescription "$seeds"/fuzz_rays_csv "$seeds"/fuzz_blob "$seeds"/fuzz_compile
 cp lenses/*.json "$seeds"/fuzz_prescription/
+cp lenses/*.json "$seeds"/fuzz_compile/
 cp tests/fuzz/seeds/rays/*.csv "$seeds"/fuzz_rays_csv/
 cp tests/fuzz/seeds/blob/*.poly "$seeds"/fuzz_blob/
 for spec in "singlet.json --degree 1" "singlet.json --degree 3 --lambert" "cooke_triplet.json --degree 2" \

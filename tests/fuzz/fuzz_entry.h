@@ -58,6 +58,39 @@ inline void rays_csv_one(const std::uint8_t* data, std::size_t size) {
   }
 }
 
+/// parse_lens, then compile_lens at degree 1 to 3 (and spectral, reverse, lambert as the input's
+/// length picks them), then a few rays through evaluate_compiled. Inputs with more than
+/// kMaxCompileSurfaces surfaces or aspheric terms are left at the parser, so that every input
+/// costs milliseconds.
+constexpr std::size_t kMaxCompileSurfaces = 16;
+constexpr std::size_t kMaxAsphericTerms = 6;
+inline void compile_one(const std::uint8_t* data, std::size_t size) {
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  Lens lens;
+  try {
+    lens = parse_lens(text, "fuzz.json");
+  } catch (const Error&) {
+    return;
+  }
+  if (lens.surfaces.size() > kMaxCompileSurfaces) return;
+  for (const Surface& s : lens.surfaces)
+    if (s.aspheric.size() > kMaxAsphericTerms) return;
+  CompileOptions options;
+  options.degree = 1 + static_cast<int>(size % 3);
+  options.spectral = (size / 3) % 2 == 1;
+  options.reverse = (size / 6) % 2 == 1;
+  options.lambert = (size / 12) % 2 == 1;
+  CompiledLens compiled;
+  try {
+    compiled = compile_lens(lens, options);
+  } catch (const Error&) {
+    return;
+  }
+  const double l0 = compiled.wavelength_nm;
+  const RayIn rays[] = {{0, 0, 0, 0, l0}, {1.5, -2.0, 0.05, -0.02, l0 + 20}, {-20, 15, 0.5, 0.4, l0 - 50}};
+  for (const RayIn& r : rays) evaluate_compiled(compiled, r);
+}
+
 namespace detail {
 
 inline void blob_accepted(const std::string& bytes) {

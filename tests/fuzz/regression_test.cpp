@@ -50,6 +50,12 @@ TEST_CASE("fuzz regressions: prescriptions", "[fuzz-regression]") {
   CHECK(n > 0);
 }
 
+TEST_CASE("fuzz regressions: compiles", "[fuzz-regression]") {
+  const std::size_t n = replay({kFuzz / "regressions" / "fuzz_compile", fs::path(POLYOPT_SOURCE_DIR) / "lenses"},
+                               polyopt::fuzz::compile_one);
+  CHECK(n > 0);
+}
+
 TEST_CASE("fuzz regressions: ray files", "[fuzz-regression]") {
   const std::size_t n =
       replay({kFuzz / "regressions" / "fuzz_rays_csv", kFuzz / "seeds" / "rays"}, polyopt::fuzz::rays_csv_one);
