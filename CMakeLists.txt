@@ -88,12 +88,15 @@ if(POLYOPT_BUILD_TESTS)
     tests/poly/trunc_poly_test.cpp
     tests/poly/series_test.cpp
     tests/optics/material_test.cpp
+    tests/optics/ray_transfer_test.cpp
     tests/optics/tracer_test.cpp
     tests/optics/elements_test.cpp
     tests/optics/paraxial_test.cpp
     tests/optics/supplement_example_test.cpp
     tests/compile/prescription_test.cpp
+    tests/compile/aperture_pruning_test.cpp
     tests/compile/compiler_test.cpp
+    tests/compile/ray_csv_test.cpp
     tests/compile/symmetric_form_test.cpp
     tests/emit/blob_test.cpp
     tests/emit/opencl_emitter_test.cpp
@@ -135,7 +138,7 @@ if(POLYOPT_FUZZ)
   endif()
   set(polyopt_sanitizers -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_compile_options(polyopt PRIVATE -fsanitize=fuzzer-no-link ${polyopt_sanitizers})
-  foreach(target fuzz_prescription fuzz_rays_csv fuzz_blob)
+  foreach(target fuzz_prescription fuzz_rays_csv fuzz_blob fuzz_compile)
     add_executable(${target} tests/fuzz/${target}.cpp)
     target_compile_options(${target} PRIVATE -fsanitize=fuzzer ${polyopt_sanitizers})
     target_link_options(${target} PRIVATE -fsanitize=fuzzer ${polyopt_sanitizers})

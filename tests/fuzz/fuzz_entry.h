@@ -17,6 +17,18 @@
 #include "compile/ray_csv.h"
 #include "emit/blob.h"
 
+// The renderers' reader, for its checksum (static here, so it cannot clash with the library's).
+#define POLYOPT_BLOB_IMPLEMENTATION
+#define POLYOPT_BLOB_STATIC
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wunused-function"
+#endif
+#include "../../kernels/polyopt_blob.h"
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
+
 namespace polyopt::fuzz {
 
 /// A broken invariant the fuzzers check beyond "no crash" (a blob that does not round-trip).
@@ -44,6 +56,39 @@ inline void rays_csv_one(const std::uint8_t* data, std::size_t size) {
     }
   } catch (const Error&) {
   }
+}
+
+/// parse_lens, then compile_lens at degree 1 to 3 (and spectral, reverse, lambert as the input's
+/// length picks them), then a few rays through evaluate_compiled. Inputs with more than
+/// kMaxCompileSurfaces surfaces or aspheric terms are left at the parser, so that every input
+/// costs milliseconds.
+constexpr std::size_t kMaxCompileSurfaces = 16;
+constexpr std::size_t kMaxAsphericTerms = 6;
+inline void compile_one(const std::uint8_t* data, std::size_t size) {
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  Lens lens;
+  try {
+    lens = parse_lens(text, "fuzz.json");
+  } catch (const Error&) {
+    return;
+  }
+  if (lens.surfaces.size() > kMaxCompileSurfaces) return;
+  for (const Surface& s : lens.surfaces)
+    if (s.aspheric.size() > kMaxAsphericTerms) return;
+  CompileOptions options;
+  options.degree = 1 + static_cast<int>(size % 3);
+  options.spectral = (size / 3) % 2 == 1;
+  options.reverse = (size / 6) % 2 == 1;
+  options.lambert = (size / 12) % 2 == 1;
+  CompiledLens compiled;
+  try {
+    compiled = compile_lens(lens, options);
+  } catch (const Error&) {
+    return;
+  }
+  const double l0 = compiled.wavelength_nm;
+  const RayIn rays[] = {{0, 0, 0, 0, l0}, {1.5, -2.0, 0.05, -0.02, l0 + 20}, {-20, 15, 0.5, 0.4, l0 - 50}};
+  for (const RayIn& r : rays) evaluate_compiled(compiled, r);
 }
 
 namespace detail {
@@ -77,11 +122,7 @@ inline void blob_one(const std::uint8_t* data, std::size_t size) {
   // Offsets of docs/blob-format.md: total length at 16, FNV-1a 64 in the last 8 bytes.
   const std::uint64_t length = size;
   for (int i = 0; i < 8; ++i) bytes[16 + i] = static_cast<char>(static_cast<std::uint8_t>(length >> (8 * i)));
-  std::uint64_t sum = 14695981039346656037ull;
-  for (std::size_t i = 0; i + 8 < size; ++i) {
-    sum ^= static_cast<std::uint8_t>(bytes[i]);
-    sum *= 1099511628211ull;
-  }
+  const std::uint64_t sum = polyopt_blob_fnv1a64(bytes.data(), size - 8);
   for (int i = 0; i < 8; ++i) bytes[size - 8 + i] = static_cast<char>(static_cast<std::uint8_t>(sum >> (8 * i)));
   if (bytes != std::string(reinterpret_cast<const char*>(data), size)) detail::blob_accepted(bytes);
 }
