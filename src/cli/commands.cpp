@@ -499,8 +499,9 @@ struct GlassCommand {
 // --- validate ------------------------------------------------------------------------------
 
 json validation_json(const ValidationReport& r) {
-  json j{{"lens", r.lens}, {"degree", r.degree}, {"variables", r.num_vars},
+  json j{{"lens", r.lens}, {"method", r.fitted ? "fit" : "taylor"}, {"degree", r.degree}, {"variables", r.num_vars},
          {"precision", r.double_precision ? "double" : "float"}, {"device", r.device}};
+  if (r.fitted) j["train_rms_um"] = finite_or_null(r.train_rms_um);
   const json accuracy = accuracy_json(r.accuracy);
   for (const auto& item : accuracy.items()) j[item.key()] = item.value();
   j["terms"] = r.total_terms;
@@ -541,8 +542,9 @@ struct ValidateCommand {
     if (as_json) {
       std::cout << validation_json(r).dump(2) << "\n";
     } else {
-      fmt::print("{}: degree {}, {} variables, {} kernel on {}\n", r.lens, r.degree, r.num_vars,
-                 r.double_precision ? "double" : "float", r.device);
+      fmt::print("{}: {} of degree {}, {} variables, {} kernel on {}\n", r.lens,
+                 r.fitted ? "fit" : "Taylor expansion", r.degree, r.num_vars, r.double_precision ? "double" : "float",
+                 r.device);
       fmt::print("  rays {}: exact passes {}, polynomial passes {}, vignetting agreement {:.2f} %\n", a.rays,
                  a.valid_reference, a.valid_test, 100 * a.vignetting_agreement);
       fmt::print("  {:<10}{:>8}{:>12}{:>12}{:>12}{:>14}{:>12}\n", "field", "rays", "rms um", "p99 um", "max um",
@@ -624,21 +626,29 @@ struct BenchCommand {
     json j{{"lens", lens.name}, {"variables", flags.spectral ? 5 : 4}};
     // Compile time per degree: the median of `repeat` compiles.
     json compile_table = json::array();
-    for (int d = 3; d <= max_degree; ++d) {
+    // A fit takes seconds, not milliseconds: it is timed at the chosen degree only.
+    const int first_degree = flags.fit ? flags.degree : 3, last_degree = flags.fit ? flags.degree : max_degree;
+    double fit_ms = NAN;
+    for (int d = first_degree; d <= last_degree; ++d) {
       CompileOptions o = flags.options();
       o.degree = d;
-      std::vector<double> ms;
+      std::vector<double> ms, fit;
       std::size_t terms = 0;
       for (int r = 0; r < repeat; ++r) {
         const auto t0 = clock::now();
         const CompiledLens c = compile_lens(lens, o);
         ms.push_back(std::chrono::duration<double, std::milli>(clock::now() - t0).count());
+        if (c.domain.fitted) fit.push_back(1000 * c.fit.seconds);
         terms = c.modulation.num_terms();
         for (const auto& p : c.main) terms += p.num_terms();
       }
-      compile_table.push_back({{"degree", d}, {"compile_ms", median(ms)}, {"terms", terms}, {"peak_rss_mb", peak_rss_mb()}});
+      json row{{"degree", d}, {"compile_ms", median(ms)}, {"terms", terms}, {"peak_rss_mb", peak_rss_mb()}};
+      if (!fit.empty()) row["fit_ms"] = fit_ms = median(fit);
+      compile_table.push_back(row);
     }
+    j["method"] = flags.fit ? "fit" : "taylor";
     j["compile"] = compile_table;
+    if (flags.fit) j["fit_ms"] = fit_ms;
 
     // Throughput at the chosen degree, on the same rays: the standard set, tiled.
     const CompiledLens c = compile_lens(lens, flags.options());
@@ -699,7 +709,7 @@ struct BenchCommand {
       return 0;
     }
     fmt::print("{}: {} variables\n", lens.name, c.num_vars);
-    fmt::print("  compile time (median of {}):\n", repeat);
+    fmt::print("  {} time (median of {}):\n", flags.fit ? "fit" : "compile", repeat);
     for (const auto& row : compile_table)
       fmt::print("    degree {:>2}: {:>10.3f} ms, {:>6} terms, peak memory {:.1f} MB\n", row["degree"].get<int>(),
                  row["compile_ms"].get<double>(), row["terms"].get<std::size_t>(), row["peak_rss_mb"].get<double>());

@@ -213,6 +213,27 @@ std::vector<TrainingRay> training_rays(const Lens& traced, const Field& field, c
 constexpr std::size_t kApertureRays = 8000;
 constexpr int kApertureDegree = 7;
 
+/// Rays standing for bare inputs, and the scales of those inputs, for the least-squares core.
+std::vector<TrainingRay> as_rays(const std::vector<std::array<double, 5>>& inputs, Scales& s) {
+  std::vector<TrainingRay> rays(inputs.size());
+  s = {1e-300, 1e-300, 1e-300, 1e-300, 1e-300};
+  for (std::size_t i = 0; i < inputs.size(); ++i) {
+    rays[i].in = inputs[i];
+    s[0] = std::max(s[0], std::hypot(inputs[i][0], inputs[i][1]));
+    s[2] = std::max(s[2], std::hypot(inputs[i][2], inputs[i][3]));
+    s[4] = std::max(s[4], std::abs(inputs[i][4]));
+  }
+  s[1] = s[0];
+  s[3] = s[2];
+  return rays;
+}
+
+std::vector<std::size_t> all_rows(std::size_t n) {
+  std::vector<std::size_t> rows(n);
+  for (std::size_t i = 0; i < n; ++i) rows[i] = i;
+  return rows;
+}
+
 // --- Bases ------------------------------------------------------------------------------------
 
 /// The scale of each input variable: the largest |value| over the training rays (positions and
@@ -457,6 +478,22 @@ std::vector<SparsePoly> fit_general(const std::vector<TrainingRay>& rays, const 
 
 }  // namespace
 
+
+SparsePoly fit_parity_polynomial(const std::vector<std::array<double, 5>>& inputs, const std::vector<double>& values,
+                                 int degree, int num_vars, int px, int py, int max_terms) {
+  Scales s;
+  const auto rays = as_rays(inputs, s);
+  Eigen::MatrixXd t(static_cast<Eigen::Index>(values.size()), 1);
+  for (std::size_t i = 0; i < values.size(); ++i) t(static_cast<Eigen::Index>(i), 0) = values[i];
+  return fit_general(rays, all_rows(rays.size()), t, degree, num_vars, px, py, s, max_terms)[0];
+}
+
+RadialPair fit_radial_pair(const std::vector<std::array<double, 5>>& inputs,
+                           const std::vector<std::array<double, 2>>& values, int degree, bool spectral, int max_terms) {
+  Scales s;
+  const auto rays = as_rays(inputs, s);
+  return fit_pairs(rays, all_rows(rays.size()), values, 1, degree, spectral, s, max_terms)[0];
+}
 
 void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, double traced_image_distance,
               const CompileOptions& options, CompiledLens& out) {

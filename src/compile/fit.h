@@ -22,9 +22,12 @@
 // against those already chosen).
 #pragma once
 
+#include <array>
 #include <cstddef>
+#include <vector>
 
 #include "compile/compiler.h"
+#include "compile/symmetric_form.h"
 
 namespace polyopt {
 
@@ -34,5 +37,18 @@ namespace polyopt {
 /// wavelength, direction and image distance set. Throws Error when no ray passes the lens.
 void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, double traced_image_distance,
               const CompileOptions& options, CompiledLens& out);
+
+/// The least-squares core on its own (for tests and tools): fits `values` at the `inputs`
+/// (x, y, dx, dy, lambda - lambda0; num_vars of them used) by the monomials of total degree <=
+/// `degree` whose degree in (x, dx) has parity px and in (y, dy) parity py, with at most
+/// max_terms of them (0 = all) chosen greedily.
+SparsePoly fit_parity_polynomial(const std::vector<std::array<double, 5>>& inputs, const std::vector<double>& values,
+                                 int degree, int num_vars, int px, int py, int max_terms = 0);
+
+/// The same for a vector output in the symmetric form: values (fx, fy) = a (x, y) + b (dx, dy),
+/// a and b polynomials in the invariants of ray degree <= degree - 1.
+RadialPair fit_radial_pair(const std::vector<std::array<double, 5>>& inputs,
+                           const std::vector<std::array<double, 2>>& values, int degree, bool spectral,
+                           int max_terms = 0);
 
 }  // namespace polyopt

@@ -68,6 +68,8 @@ ValidationReport validate_lens(const Lens& lens, const ValidateOptions& options,
   report.device = device.info().to_string();
   report.degree = compiled.degree;
   report.num_vars = compiled.num_vars;
+  report.fitted = compiled.domain.fitted;
+  report.train_rms_um = compiled.fit.train_rms_um;
   report.double_precision = options.double_precision;
   report.compile_ms = 1000 * compiled.compile_seconds;
   report.total_terms = compiled.modulation.num_terms();

@@ -204,7 +204,7 @@ TEST_CASE("blob: the header layout of docs/blob-format.md", "[blob]") {
   const CompiledLens lens = sample_lens(5);
   const std::string b = write_blob(lens);
   CHECK(b.compare(0, 8, std::string("POLYOPT\0", 8)) == 0);
-  CHECK(get_u32(b, 8) == 1);
+  CHECK(get_u32(b, 8) == 2);
   CHECK(b.compare(12, 4, "\x04\x03\x02\x01") == 0);
   CHECK(get_u32(b, 16) == b.size());
   CHECK(get_u32(b, 20) == 0);
