@@ -213,27 +213,6 @@ std::vector<TrainingRay> training_rays(const Lens& traced, const Field& field, c
 constexpr std::size_t kApertureRays = 8000;
 constexpr int kApertureDegree = 7;
 
-/// Rays standing for bare inputs, and the scales of those inputs, for the least-squares core.
-std::vector<TrainingRay> as_rays(const std::vector<std::array<double, 5>>& inputs, Scales& s) {
-  std::vector<TrainingRay> rays(inputs.size());
-  s = {1e-300, 1e-300, 1e-300, 1e-300, 1e-300};
-  for (std::size_t i = 0; i < inputs.size(); ++i) {
-    rays[i].in = inputs[i];
-    s[0] = std::max(s[0], std::hypot(inputs[i][0], inputs[i][1]));
-    s[2] = std::max(s[2], std::hypot(inputs[i][2], inputs[i][3]));
-    s[4] = std::max(s[4], std::abs(inputs[i][4]));
-  }
-  s[1] = s[0];
-  s[3] = s[2];
-  return rays;
-}
-
-std::vector<std::size_t> all_rows(std::size_t n) {
-  std::vector<std::size_t> rows(n);
-  for (std::size_t i = 0; i < n; ++i) rows[i] = i;
-  return rows;
-}
-
 // --- Bases ------------------------------------------------------------------------------------
 
 /// The scale of each input variable: the largest |value| over the training rays (positions and
@@ -243,6 +222,33 @@ using Scales = std::array<double, 5>;
 /// Scaled input variables of a ray.
 std::array<double, 5> scaled(const TrainingRay& t, const Scales& s) {
   return {t.in[0] / s[0], t.in[1] / s[1], t.in[2] / s[2], t.in[3] / s[3], t.in[4] / s[4]};
+}
+
+/// Positions and directions scaled by their largest radius (one scale per pair keeps the
+/// invariants exact), the wavelength by its largest offset from lambda0.
+Scales scales_of(const std::vector<TrainingRay>& rays) {
+  Scales s{1e-300, 1e-300, 1e-300, 1e-300, 1e-300};
+  for (const TrainingRay& r : rays) {
+    s[0] = std::max(s[0], std::hypot(r.in[0], r.in[1]));
+    s[2] = std::max(s[2], std::hypot(r.in[2], r.in[3]));
+    s[4] = std::max(s[4], std::abs(r.in[4]));
+  }
+  s[1] = s[0];
+  s[3] = s[2];
+  return s;
+}
+
+/// Rays standing for bare inputs, for the least-squares core.
+std::vector<TrainingRay> as_rays(const std::vector<std::array<double, 5>>& inputs) {
+  std::vector<TrainingRay> rays(inputs.size());
+  for (std::size_t i = 0; i < inputs.size(); ++i) rays[i].in = inputs[i];
+  return rays;
+}
+
+std::vector<std::size_t> all_rows(std::size_t n) {
+  std::vector<std::size_t> rows(n);
+  for (std::size_t i = 0; i < n; ++i) rows[i] = i;
+  return rows;
 }
 
 double ipow(double x, int e) {
@@ -481,8 +487,8 @@ std::vector<SparsePoly> fit_general(const std::vector<TrainingRay>& rays, const 
 
 SparsePoly fit_parity_polynomial(const std::vector<std::array<double, 5>>& inputs, const std::vector<double>& values,
                                  int degree, int num_vars, int px, int py, int max_terms) {
-  Scales s;
-  const auto rays = as_rays(inputs, s);
+  const auto rays = as_rays(inputs);
+  const Scales s = scales_of(rays);
   Eigen::MatrixXd t(static_cast<Eigen::Index>(values.size()), 1);
   for (std::size_t i = 0; i < values.size(); ++i) t(static_cast<Eigen::Index>(i), 0) = values[i];
   return fit_general(rays, all_rows(rays.size()), t, degree, num_vars, px, py, s, max_terms)[0];
@@ -490,8 +496,8 @@ SparsePoly fit_parity_polynomial(const std::vector<std::array<double, 5>>& input
 
 RadialPair fit_radial_pair(const std::vector<std::array<double, 5>>& inputs,
                            const std::vector<std::array<double, 2>>& values, int degree, bool spectral, int max_terms) {
-  Scales s;
-  const auto rays = as_rays(inputs, s);
+  const auto rays = as_rays(inputs);
+  const Scales s = scales_of(rays);
   return fit_pairs(rays, all_rows(rays.size()), values, 1, degree, spectral, s, max_terms)[0];
 }
 
@@ -520,16 +526,7 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
                                      "(raise --train-rays or lower --degree)",
                                      passing.size(), rays.size(), unknowns, D));
 
-  // Scales: positions and directions by their largest radius (one scale per pair keeps the
-  // invariants exact), the wavelength by its largest offset from lambda0.
-  Scales s{1e-300, 1e-300, 1e-300, 1e-300, 1.0};
-  for (const TrainingRay& r : rays) {
-    s[0] = std::max(s[0], std::hypot(r.in[0], r.in[1]));
-    s[2] = std::max(s[2], std::hypot(r.in[2], r.in[3]));
-    s[4] = std::max(s[4], std::abs(r.in[4]));
-  }
-  s[1] = s[0];
-  s[3] = s[2];
+  const Scales s = scales_of(rays);
 
   // The apertures, and the rays each is trained on: those that reach it past every earlier one
   // (with a 5 % margin, so a test is right a little beyond where an earlier one blocks).
