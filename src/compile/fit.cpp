@@ -344,23 +344,55 @@ std::vector<int> select_columns(const Eigen::MatrixXd& m, const Eigen::VectorXd&
 /// with max_terms the greedy selection per target. Column-pivoting Householder QR.
 /// Householder QR (blocked, fast) when the basis is well determined on the rays; column pivoting
 /// when it is not (a basis function the rays do not tell from the others).
-Eigen::MatrixXd qr_solve(const Eigen::MatrixXd& m, const Eigen::MatrixXd& targets) {
+Eigen::MatrixXd qr_solve(const Eigen::MatrixXd& m, const Eigen::MatrixXd& targets, double ridge = 0) {
+  if (ridge > 0) {
+    // Tikhonov: min |m c - t|^2 + ridge rows |c|^2, as the least-squares problem [m; sqrt(ridge rows) I].
+    Eigen::MatrixXd a(m.rows() + m.cols(), m.cols());
+    a.topRows(m.rows()) = m;
+    a.bottomRows(m.cols()) = std::sqrt(ridge * static_cast<double>(m.rows())) *
+                             Eigen::MatrixXd::Identity(m.cols(), m.cols());
+    Eigen::MatrixXd t = Eigen::MatrixXd::Zero(a.rows(), targets.cols());
+    t.topRows(m.rows()) = targets;
+    return qr_solve(a, t);
+  }
   const Eigen::HouseholderQR<Eigen::MatrixXd> qr(m);
   const auto diagonal = qr.matrixQR().diagonal().cwiseAbs();
   if (diagonal.size() > 0 && diagonal.minCoeff() > 1e-10 * diagonal.maxCoeff()) return qr.solve(targets);
   return m.colPivHouseholderQr().solve(targets);
 }
 
-Eigen::MatrixXd solve_least_squares(const Eigen::MatrixXd& m, const Eigen::MatrixXd& targets, int max_terms) {
-  if (max_terms <= 0 || max_terms >= m.cols()) return qr_solve(m, targets);
+Eigen::MatrixXd solve_least_squares(const Eigen::MatrixXd& m, const Eigen::MatrixXd& targets, int max_terms,
+                                    double ridge) {
+  if (max_terms <= 0 || max_terms >= m.cols()) return qr_solve(m, targets, ridge);
   Eigen::MatrixXd c = Eigen::MatrixXd::Zero(m.cols(), targets.cols());
   for (Eigen::Index k = 0; k < targets.cols(); ++k) {
     const std::vector<int> chosen = select_columns(m, targets.col(k), max_terms);
     Eigen::MatrixXd sub(m.rows(), static_cast<Eigen::Index>(chosen.size()));
     for (std::size_t j = 0; j < chosen.size(); ++j) sub.col(static_cast<Eigen::Index>(j)) = m.col(chosen[j]);
-    const Eigen::VectorXd s = qr_solve(sub, targets.col(k));
+    const Eigen::VectorXd s = qr_solve(sub, targets.col(k), ridge);
     for (std::size_t j = 0; j < chosen.size(); ++j) c(chosen[j], k) = s[static_cast<Eigen::Index>(j)];
   }
+  return c;
+}
+
+/// The least-squares coefficients for `target` (scaled to about 1) that a float kernel can
+/// evaluate. A high-degree fit on rays that fill their basis's domain unevenly can reach its
+/// accuracy only with large coefficients that cancel, which in float (24 bits) leaves the
+/// rounding of the largest term. The float error of a ray is about 2^-24 times the sum of the
+/// terms' magnitudes; while its RMS over the rays exceeds kFloatBudget of the target's scale,
+/// the fit is regularised (ridge 1e-14, 1e-13, ...): a little of the double-precision accuracy
+/// is given up so that the kernel renderers run keeps it.
+constexpr double kFloatEpsilon = 0x1.0p-24;
+constexpr double kFloatBudget = 1e-5;
+
+Eigen::VectorXd solve_for_float(const Eigen::MatrixXd& m, const Eigen::VectorXd& target, int max_terms) {
+  const Eigen::MatrixXd magnitudes = m.cwiseAbs();
+  auto float_error = [&](const Eigen::VectorXd& c) {
+    return kFloatEpsilon * std::sqrt((magnitudes * c.cwiseAbs()).squaredNorm() / static_cast<double>(m.rows()));
+  };
+  Eigen::VectorXd c = solve_least_squares(m, target, max_terms, 0.0);
+  for (double ridge = 1e-14; float_error(c) > kFloatBudget && ridge < 1e-5; ridge *= std::sqrt(10.0))
+    c = solve_least_squares(m, target, max_terms, ridge);
   return c;
 }
 
@@ -401,7 +433,7 @@ std::vector<RadialPair> fit_pairs(const std::vector<TrainingRay>& rays, const st
   for (std::size_t k = 0; k < outputs; ++k) {
     const Eigen::VectorXd target = t.col(static_cast<Eigen::Index>(k));
     const double ts = target_scale(target);
-    const Eigen::VectorXd c = solve_least_squares(m, target / ts, max_terms);
+    const Eigen::VectorXd c = solve_for_float(m, target / ts, max_terms);
     if (k == 0 && first_residual2) *first_residual2 = (ts * (m * c) - target).squaredNorm();
     RadialPair p;
     const int ni = spectral ? 4 : 3;
@@ -434,7 +466,7 @@ SparsePoly fit_scalar_invariant(const std::vector<TrainingRay>& rays, const std:
     t[r] = target_values[r];
   }
   const double ts = target_scale(t);
-  const Eigen::VectorXd c = solve_least_squares(m, t / ts, max_terms);
+  const Eigen::VectorXd c = solve_for_float(m, t / ts, max_terms);
   SparsePoly p;
   p.num_vars = spectral ? 4 : 3;
   for (Eigen::Index j = 0; j < nb; ++j) {
@@ -466,7 +498,7 @@ std::vector<SparsePoly> fit_general(const std::vector<TrainingRay>& rays, const 
   for (Eigen::Index k = 0; k < targets.cols(); ++k) {
     const Eigen::VectorXd target = targets.col(k);
     const double ts = target_scale(target);
-    const Eigen::VectorXd c = solve_least_squares(m, target / ts, max_terms);
+    const Eigen::VectorXd c = solve_for_float(m, target / ts, max_terms);
     if (k == 0 && first_residual2) *first_residual2 = (ts * (m * c) - target).squaredNorm();
     SparsePoly p;
     p.num_vars = num_vars;
