@@ -20,4 +20,6 @@ printf 'leak:libpocl.so\nleak:libLLVM\n' > build-asan/lsan.supp
 export LSAN_OPTIONS="suppressions=$PWD/build-asan/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:check_initialization_order=1
-cd build-asan && ctest --output-on-failure
+# The fitted corpus (corpus_fit) runs the same code as the unit tests' fits on every lens at its
+# configured degree, minutes of Eigen at -O1 with its assertions on: the Release run covers it.
+cd build-asan && ctest --output-on-failure -E corpus_fit

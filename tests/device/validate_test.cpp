@@ -67,6 +67,7 @@ TEST_CASE("validation error falls with the degree", "[pocl]") {
 TEST_CASE("corpus regression: every lens within its limits at its configured degree", "[pocl][corpus]") {
   const auto config = nlohmann::json::parse(read_file(lens_path("regression.json")));
   for (const auto& [name, limits] : config.at("lenses").items()) {
+    if (!limits.contains("degree")) continue;  // fitted only (below)
     const Lens lens = load_lens(lens_path(name));
     ValidateOptions vo;
     vo.compile.degree = limits.at("degree").get<int>();
@@ -77,5 +78,34 @@ TEST_CASE("corpus regression: every lens within its limits at its configured deg
     CHECK(r.accuracy.both_valid > 0);
     CHECK(r.accuracy.inner.rms_position_um <= limits.at("max_rms_80_um").get<double>());
     CHECK(r.accuracy.vignetting_agreement >= limits.at("min_vignetting_agreement").get<double>());
+  }
+}
+
+// The fitted systems (compile --fit) at their configured degrees, float kernel on PoCL, on the
+// standard rays (none of which is a training ray): RMS over 0-80 % and 80-100 % of the field,
+// p99 over the whole field, direction error, vignetting agreement, and the ray count, which
+// must not change (a ray set that silently shrinks would make every error look smaller).
+TEST_CASE("corpus regression: every fitted lens within its limits", "[pocl][corpus][fit]") {
+  const auto config = nlohmann::json::parse(read_file(lens_path("regression.json")));
+  for (const auto& [name, entry] : config.at("lenses").items()) {
+    if (!entry.contains("fit")) continue;
+    const auto& limits = entry.at("fit");
+    const Lens lens = load_lens(lens_path(name));
+    ValidateOptions vo;
+    vo.compile.fit = true;
+    vo.compile.degree = limits.at("degree").get<int>();
+    vo.rays = config.at("rays").get<int>();
+    const ValidationReport r = validate_lens(lens, vo, device());
+    INFO(name << ": fit of degree " << vo.compile.degree);
+    const Accuracy& a = r.accuracy;
+    CAPTURE(a.rays, a.inner.rms_position_um, a.zones[2].rms_position_um, a.all.p99_position_um, a.all.rms_direction,
+            a.vignetting_agreement);
+    CHECK(r.fitted);
+    CHECK(a.rays == limits.at("rays").get<std::size_t>());
+    CHECK(a.inner.rms_position_um <= limits.at("max_rms_80_um").get<double>());
+    CHECK(a.zones[2].rms_position_um <= limits.at("max_rms_100_um").get<double>());
+    CHECK(a.all.p99_position_um <= limits.at("max_p99_um").get<double>());
+    CHECK(a.all.rms_direction <= limits.at("max_rms_direction").get<double>());
+    CHECK(a.vignetting_agreement >= limits.at("min_vignetting_agreement").get<double>());
   }
 }
