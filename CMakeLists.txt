@@ -96,6 +96,7 @@ if(POLYOPT_BUILD_TESTS)
     tests/compile/prescription_test.cpp
     tests/compile/aperture_pruning_test.cpp
     tests/compile/compiler_test.cpp
+    tests/compile/fit_test.cpp
     tests/compile/ray_csv_test.cpp
     tests/compile/symmetric_form_test.cpp
     tests/emit/blob_test.cpp

@@ -470,6 +470,63 @@ TEST_CASE("blob: the C header reads the blob and evaluates rays as SparsePoly do
   }
 }
 
+TEST_CASE("blob: a fitted lens keeps its domain, and the C reader tests rays against it", "[blob]") {
+  for (int nv : {4, 5}) {
+    INFO("num_vars " << nv);
+    CompiledLens lens = sample_lens(nv);
+    lens.domain.fitted = true;
+    lens.domain.lo = {-6, -5, -0.3, -0.25, -150};
+    lens.domain.hi = {6, 5, 0.3, 0.25, 110};
+    const std::string bytes = write_blob(lens);
+    const CompiledLens back = read_blob(bytes, "lens.poly");
+    CHECK(back.domain.fitted);
+    for (int v = 0; v < nv; ++v) {
+      CHECK(back.domain.lo[v] == lens.domain.lo[v]);
+      CHECK(back.domain.hi[v] == lens.domain.hi[v]);
+    }
+    CHECK(write_blob(back) == bytes);
+    // The domain is 2 * nv doubles after the header's fields: the fitted blob is that much longer.
+    CompiledLens taylor = lens;
+    taylor.domain.fitted = false;
+    CHECK(bytes.size() == write_blob(taylor).size() + 16 * static_cast<std::size_t>(nv));
+    CHECK(get_u32(bytes, 32) == (nv == 5 ? 7u : 6u));  // (reverse) | lambert | fitted
+
+    polyopt_blob blob;
+    REQUIRE(polyopt_blob_read(bytes.data(), bytes.size(), &blob, nullptr, 0) == POLYOPT_BLOB_OK);
+    CHECK(blob.fitted == 1);
+    for (int v = 0; v < nv; ++v) {
+      CHECK(blob.domain_lo[v] == lens.domain.lo[v]);
+      CHECK(blob.domain_hi[v] == lens.domain.hi[v]);
+    }
+    std::mt19937 rng(11 + nv);
+    std::uniform_real_distribution<double> pos(-8, 8), dir(-0.4, 0.4), lambda(380, 720);
+    int inside = 0, outside = 0;
+    for (int i = 0; i < 2000; ++i) {
+      double in[5] = {pos(rng), pos(rng), dir(rng), dir(rng), lambda(rng)};
+      if (i == 0) in[0] = 6, in[1] = -5, in[2] = 0.3, in[3] = -0.25;  // on the corner: inside
+      if (i == 1) in[0] = NAN;                                         // never inside
+      const double v[5] = {in[0], in[1], in[2], in[3], in[4] - lens.wavelength_nm};
+      const bool expected = lens.domain.contains(v, nv);
+      INFO("ray " << i << ": " << in[0] << " " << in[1] << " " << in[2] << " " << in[3] << " " << in[4]);
+      if (i == 0) CHECK(expected == (nv == 4 || (v[4] >= -150 && v[4] <= 110)));
+      if (i == 1) CHECK_FALSE(expected);
+      REQUIRE(polyopt_blob_in_domain(&blob, in) == (expected ? 1 : 0));
+      (expected ? inside : outside) += 1;
+    }
+    CHECK(inside > 200);
+    CHECK(outside > 200);
+    polyopt_blob_free(&blob);
+
+    // A Taylor blob holds everywhere.
+    const std::string taylor_bytes = write_blob(taylor);
+    REQUIRE(polyopt_blob_read(taylor_bytes.data(), taylor_bytes.size(), &blob, nullptr, 0) == POLYOPT_BLOB_OK);
+    CHECK(blob.fitted == 0);
+    const double far[5] = {1e9, -1e9, 0.9, 0.3, 1e4};
+    CHECK(polyopt_blob_in_domain(&blob, far) == 1);
+    polyopt_blob_free(&blob);
+  }
+}
+
 TEST_CASE("blob: the C eval blocks an output direction outside the unit circle", "[blob]") {
   CompiledLens lens = tiny_lens();
   lens.main[2] = make_poly(4, {{3.0, {0, 0, 1}}});  // dx' = 3 dx
