@@ -125,7 +125,9 @@ if(POLYOPT_BUILD_TESTS)
   add_test(NAME pocl COMMAND polyopt_tests "[pocl]~[corpus]~[cli]")
   add_test(NAME cli COMMAND polyopt_tests "[cli]")
   add_test(NAME tracer_kernel_build COMMAND polyopt_cli devices)
-  add_test(NAME corpus COMMAND polyopt_tests "[corpus]")
+  add_test(NAME corpus COMMAND polyopt_tests "[corpus]~[fit]")
+  # The fitted corpus: a fit of every lens at its configured degree (about a minute in Release).
+  add_test(NAME corpus_fit COMMAND polyopt_tests "[corpus][fit]")
 endif()
 
 # --- Robustness: fuzz targets (POLYOPT_FUZZ) -------------------------------------------------

@@ -668,11 +668,18 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
       out.domain.hi[v] = std::max(out.domain.hi[v], rays[r].in[v]);
     }
 
-  // The lens is mirror symmetric in x and y, and so is the domain it holds over.
+  // The lens is mirror symmetric in x and y, and so is the domain it holds over; 2 % wider than
+  // the rays drawn, whose extremes are random (the field and pupil were sampled with margins).
   for (int v = 0; v < 4; ++v) {
-    const double m = std::max(std::abs(out.domain.lo[v]), std::abs(out.domain.hi[v]));
+    const double m = 1.02 * std::max(std::abs(out.domain.lo[v]), std::abs(out.domain.hi[v]));
     out.domain.lo[v] = -m;
     out.domain.hi[v] = m;
+  }
+  // The wavelengths are the range they were drawn from, not the extremes drawn.
+  if (spectral) {
+    const auto lambdas = wavelength_range(lens);
+    out.domain.lo[4] = lambdas[0] - out.wavelength_nm;
+    out.domain.hi[4] = lambdas[1] - out.wavelength_nm;
   }
   out.fit.train_rays = passing.size();
   out.fit.traced_rays = rays.size();

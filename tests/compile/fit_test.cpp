@@ -302,12 +302,10 @@ TEST_CASE("fit: the double Gauss at degree 7 beats its Taylor expansion three ti
   CHECK(outside == 0);
 }
 
-// Known bug (reported): the domain is the box of the training rays' inputs, so a spectral fit's
-// wavelength range is the smallest and largest of the wavelengths drawn (a few nm inside
-// 400-700 nm), and every standard ray at 400 or 700 nm lies outside the domain: eval warns of
-// them and a renderer that asks polyopt_blob_in_domain rejects them. Drop [!mayfail] once the
-// domain spans the range the wavelengths are drawn from.
-TEST_CASE("fit: a spectral fit's domain holds the standard rays it passes, at every wavelength", "[fit][!mayfail]") {
+// The domain spans the wavelengths the training rays were drawn from (400-700 nm), not only the
+// extremes drawn: otherwise every standard ray at 400 or 700 nm would lie outside it, eval would
+// warn of them and a renderer asking polyopt_blob_in_domain would reject them.
+TEST_CASE("fit: a spectral fit's domain holds the standard rays it passes, at every wavelength", "[fit]") {
   const Lens lens = lens_file("achromat.json");
   CompileOptions o;
   o.spectral = true;
