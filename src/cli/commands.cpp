@@ -110,15 +110,8 @@ struct CompileFlags {
 };
 
 /// CPU accuracy of the compiled polynomials against the exact tracer over the standard rays.
-Accuracy cpu_accuracy(const Lens& lens, const CompiledLens& c, int rays) {
-  const RaySet set = standard_rays(lens, ray_set_options_for(c, rays));
-  const ExactReference reference = exact_reference(lens, c);
-  std::vector<TraceResult> exact, poly;
-  for (const RayIn& r : set.rays) {
-    exact.push_back(trace_exact(reference.lens, r, reference.options));
-    poly.push_back(evaluate_compiled(c, r));
-  }
-  return compare_results(exact, poly, set.field);
+Accuracy standard_accuracy(const Lens& lens, const CompiledLens& c, int rays) {
+  return cpu_accuracy(lens, c, standard_rays(lens, ray_set_options_for(c, rays)));
 }
 
 json accuracy_json(const Accuracy& a) {
@@ -193,7 +186,7 @@ struct CompileCommand {
         } catch (const Error&) {
           continue;  // too few rays for this degree's unknowns, or too much memory: try the next
         }
-        accuracy = cpu_accuracy(lens, c, 2000);
+        accuracy = standard_accuracy(lens, c, 2000);
         const double um = accuracy.inner.rms_position_um;
         if (um <= target_um) return c;
         if (um < best_um) {
@@ -213,7 +206,7 @@ struct CompileCommand {
       c = cheapest(lens, a);
     } else {
       c = compile_lens(lens, flags.options());
-      a = cpu_accuracy(lens, c, 2000);
+      a = standard_accuracy(lens, c, 2000);
     }
     const std::string name = stem_of(lens_path);
     const std::string blob_path = out_dir + "/" + name + ".poly", cl_path = out_dir + "/" + name + ".cl";
@@ -223,17 +216,12 @@ struct CompileCommand {
     write_file_atomically(cl_path, cl);
     const char* names[4] = {"x", "y", "dx", "dy"};
     const char* method = c.domain.fitted ? "fit" : "taylor";
-    std::size_t total_terms = c.modulation.num_terms();
-    for (const auto& p : c.main) total_terms += p.num_terms();
-    for (const auto& ap : c.apertures) total_terms += ap.x.num_terms() + ap.y.num_terms();
     if (as_json) {
       json terms;
       for (int k = 0; k < 4; ++k) terms[names[k]] = c.main[k].num_terms();
       terms["transmittance"] = c.modulation.num_terms();
-      std::size_t aperture_terms = 0;
-      for (const auto& ap : c.apertures) aperture_terms += ap.x.num_terms() + ap.y.num_terms();
-      terms["apertures"] = aperture_terms;
-      terms["total"] = total_terms;
+      terms["apertures"] = aperture_terms(c);
+      terms["total"] = total_terms(c);
       json j{{"lens", lens.name}, {"method", method}, {"degree", c.degree}, {"variables", c.num_vars},
              {"wavelength_nm", c.wavelength_nm}, {"reverse", c.reverse},
              {"image_distance_mm", c.image_distance_mm}, {"terms", terms}, {"apertures", c.apertures.size()},

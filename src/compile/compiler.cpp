@@ -24,6 +24,18 @@ std::string InputDomain::describe(int num_vars) const {
   return text;
 }
 
+std::size_t aperture_terms(const CompiledLens& c) {
+  std::size_t n = 0;
+  for (const Aperture& a : c.apertures) n += a.x.num_terms() + a.y.num_terms();
+  return n;
+}
+
+std::size_t total_terms(const CompiledLens& c) {
+  std::size_t n = c.modulation.num_terms() + aperture_terms(c);
+  for (const SparsePoly& p : c.main) n += p.num_terms();
+  return n;
+}
+
 Lens reversed_lens(const Lens& lens, double image_distance_mm) {
   // Mirror z: z' = -z. Every sag changes sign (radius and A terms negate, k stays), the surfaces
   // come in the opposite order, and each medium after a surface is the one before it originally.

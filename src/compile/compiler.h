@@ -100,6 +100,11 @@ struct CompiledLens {
   FitSummary fit;                  ///< not stored in the blob
 };
 
+/// Terms of the aperture tests of `compiled`, and of all its polynomials (ray map, transmittance,
+/// apertures).
+std::size_t aperture_terms(const CompiledLens& compiled);
+std::size_t total_terms(const CompiledLens& compiled);
+
 /// What a compile needs, estimated before it starts from the degree D, the variable count N and
 /// the number of surfaces S. The dense engine (docs/poly-engine.md) holds the product table of
 /// MonomialIndex, one u32 per pair of monomials whose degrees sum to <= D: C(2N + D, 2N) entries;

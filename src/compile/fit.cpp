@@ -14,7 +14,6 @@
 #include "compile/ray_aiming.h"
 #include "compile/ray_set.h"
 #include "compile/symmetric_form.h"
-#include "optics/lens_trace.h"
 #include "optics/paraxial.h"
 
 namespace polyopt {
@@ -81,7 +80,7 @@ struct Field {
 };
 
 /// The field a fit covers: the sensor (reverse), or the box of the field points of the standard
-/// ray set (which aims real chief rays at the sensor's edges and corners), 5 % larger.
+/// ray set (which aims real chief rays at the sensor's edges and corners), 10 % larger.
 Field field_of(const Lens& lens, const CompiledLens& c) {
   Field f;
   const double hw = lens.sensor_width_mm / 2, hh = lens.sensor_height_mm / 2;
@@ -127,6 +126,8 @@ std::array<double, 2> wavelength_range(const Lens& lens) {
   return r;
 }
 
+/// Traces a training ray once, rims ignored, so that its path through every surface it reaches
+/// is known; it passes where the exact tracer with rims would pass it: every hit within its rim.
 TrainingRay trace_training_ray(const Lens& traced, const RayIn& ray, double image_distance, bool lambert,
                                double lambda0) {
   TrainingRay t;
@@ -134,24 +135,16 @@ TrainingRay trace_training_ray(const Lens& traced, const RayIn& ray, double imag
   TraceOptions o;
   o.image_distance_mm = image_distance;
   o.lambert = lambert;
+  o.check_rims = false;
+  o.hits = &t.hits;
   const TraceResult r = trace_exact(traced, ray, o);
   t.passes = r.valid();
+  for (std::size_t i = 0; i < traced.surfaces.size() && t.passes; ++i)
+    t.passes = traced.surfaces[i].within_rim(t.hits[i][0], t.hits[i][1]);
   if (t.passes) {
     t.out = {r.x, r.y, r.dx, r.dy};
     t.transmittance = r.transmittance;
   }
-  // Where the ray meets each surface, rims ignored: what the aperture tests are trained on.
-  t.hits.assign(traced.surfaces.size(), {NAN, NAN});
-  PlaneRay<double> p{ray.x, ray.y, ray.dx, ray.dy, 1.0};
-  const double lambda = ray.lambda_nm;
-  auto index = [lambda](const OpticalMaterial& m) { return m.get_index(lambda); };
-  auto record = [&t](std::size_t i, double x, double y) {
-    t.hits[i] = {x, y};
-    return BlockReason::none;
-  };
-  double transmittance = 1;
-  int at = -1;
-  trace_lens(traced, p, index, image_distance, record, transmittance, at);
   return t;
 }
 
@@ -209,6 +202,9 @@ std::vector<TrainingRay> training_rays(const Lens& traced, const Field& field, c
   return rays;
 }
 
+/// Rays per unknown a fit needs at the least: enough to determine its basis several times over.
+constexpr std::size_t kRaysPerUnknown = 3;
+
 /// The rays and the degree an aperture test is fitted with, unless --aperture-degree says.
 constexpr std::size_t kApertureRays = 8000;
 constexpr int kApertureDegree = 7;
@@ -255,17 +251,6 @@ double ipow(double x, int e) {
   double r = 1;
   for (int i = 0; i < e; ++i) r *= x;
   return r;
-}
-
-/// Invariant monomials rho^a mu^b nu^c dl^e of ray degree 2 (a + b + c) + e <= max_degree.
-std::vector<std::array<int, 4>> invariant_basis(int max_degree, bool spectral) {
-  std::vector<std::array<int, 4>> exps;
-  const int last = spectral ? max_degree : 0;
-  for (int a = 0; 2 * a <= max_degree; ++a)
-    for (int b = 0; 2 * (a + b) <= max_degree; ++b)
-      for (int c = 0; 2 * (a + b + c) <= max_degree; ++c)
-        for (int e = 0; e <= last && 2 * (a + b + c) + e <= max_degree; ++e) exps.push_back({a, b, c, e});
-  return exps;
 }
 
 /// The scaled invariants of a ray: rho, mu, nu, dl.
@@ -340,69 +325,99 @@ std::vector<int> select_columns(const Eigen::MatrixXd& m, const Eigen::VectorXd&
   return chosen;
 }
 
-/// Least-squares coefficients of `m` for each column of `targets`: every column of the basis, or
-/// with max_terms the greedy selection per target. Column-pivoting Householder QR.
 /// Householder QR (blocked, fast) when the basis is well determined on the rays; column pivoting
-/// when it is not (a basis function the rays do not tell from the others).
-Eigen::MatrixXd qr_solve(const Eigen::MatrixXd& m, const Eigen::MatrixXd& targets, double ridge = 0) {
+/// when it is not (a basis function the rays do not tell from the others). With a ridge,
+/// Tikhonov: min |m c - t|^2 + ridge rows |c|^2, as the least-squares problem [m; sqrt(ridge rows) I].
+Eigen::VectorXd qr_solve(const Eigen::MatrixXd& m, const Eigen::VectorXd& target, double ridge = 0) {
   if (ridge > 0) {
-    // Tikhonov: min |m c - t|^2 + ridge rows |c|^2, as the least-squares problem [m; sqrt(ridge rows) I].
     Eigen::MatrixXd a(m.rows() + m.cols(), m.cols());
     a.topRows(m.rows()) = m;
     a.bottomRows(m.cols()) = std::sqrt(ridge * static_cast<double>(m.rows())) *
                              Eigen::MatrixXd::Identity(m.cols(), m.cols());
-    Eigen::MatrixXd t = Eigen::MatrixXd::Zero(a.rows(), targets.cols());
-    t.topRows(m.rows()) = targets;
+    Eigen::VectorXd t = Eigen::VectorXd::Zero(a.rows());
+    t.head(m.rows()) = target;
     return qr_solve(a, t);
   }
   const Eigen::HouseholderQR<Eigen::MatrixXd> qr(m);
   const auto diagonal = qr.matrixQR().diagonal().cwiseAbs();
-  if (diagonal.size() > 0 && diagonal.minCoeff() > 1e-10 * diagonal.maxCoeff()) return qr.solve(targets);
-  return m.colPivHouseholderQr().solve(targets);
+  if (diagonal.size() > 0 && diagonal.minCoeff() > 1e-10 * diagonal.maxCoeff()) return qr.solve(target);
+  return m.colPivHouseholderQr().solve(target);
 }
 
-Eigen::MatrixXd solve_least_squares(const Eigen::MatrixXd& m, const Eigen::MatrixXd& targets, int max_terms,
-                                    double ridge) {
-  if (max_terms <= 0 || max_terms >= m.cols()) return qr_solve(m, targets, ridge);
-  Eigen::MatrixXd c = Eigen::MatrixXd::Zero(m.cols(), targets.cols());
-  for (Eigen::Index k = 0; k < targets.cols(); ++k) {
-    const std::vector<int> chosen = select_columns(m, targets.col(k), max_terms);
-    Eigen::MatrixXd sub(m.rows(), static_cast<Eigen::Index>(chosen.size()));
-    for (std::size_t j = 0; j < chosen.size(); ++j) sub.col(static_cast<Eigen::Index>(j)) = m.col(chosen[j]);
-    const Eigen::VectorXd s = qr_solve(sub, targets.col(k), ridge);
-    for (std::size_t j = 0; j < chosen.size(); ++j) c(chosen[j], k) = s[static_cast<Eigen::Index>(j)];
-  }
-  return c;
-}
-
-/// The least-squares coefficients for `target` (scaled to about 1) that a float kernel can
-/// evaluate. A high-degree fit on rays that fill their basis's domain unevenly can reach its
-/// accuracy only with large coefficients that cancel, which in float (24 bits) leaves the
-/// rounding of the largest term. The float error of a ray is about 2^-24 times the sum of the
-/// terms' magnitudes; while its RMS over the rays exceeds kFloatBudget of the target's scale,
-/// the fit is regularised (ridge 1e-14, 1e-13, ...): a little of the double-precision accuracy
-/// is given up so that the kernel renderers run keeps it.
+/// The coefficients of the columns of `m` for `target` (in the target's units), with at most
+/// max_terms of them non-zero (0 = all), chosen greedily by select_columns; and, when asked, the
+/// squared residual.
+///
+/// They are what a float kernel can evaluate. A high-degree fit on rays that fill their basis's
+/// domain unevenly reaches its accuracy only with large coefficients that cancel, which in float
+/// (24 bits) leaves the rounding of the largest term. The float error of a ray is about 2^-24
+/// times the sum of the terms' magnitudes; while its RMS over the rays exceeds kFloatBudget of
+/// the target's scale, the fit is regularised (ridge 1e-14 and up in steps of sqrt(10)): a little
+/// of the double-precision accuracy is given up so that the kernel renderers run keeps it.
 constexpr double kFloatEpsilon = 0x1.0p-24;
 constexpr double kFloatBudget = 1e-5;
 
-Eigen::VectorXd solve_for_float(const Eigen::MatrixXd& m, const Eigen::VectorXd& target, int max_terms) {
-  const Eigen::MatrixXd magnitudes = m.cwiseAbs();
+Eigen::VectorXd solve(const Eigen::MatrixXd& m, const Eigen::VectorXd& target, int max_terms,
+                      double* residual2 = nullptr) {
+  // Every target is solved at a scale near 1.
+  const double largest = target.cwiseAbs().maxCoeff();
+  const double ts = largest > 0 && std::isfinite(largest) ? largest : 1.0;
+  const Eigen::VectorXd t = target / ts;
+  std::vector<int> chosen;
+  if (max_terms > 0 && max_terms < m.cols()) {
+    chosen = select_columns(m, t, max_terms);
+  } else {
+    chosen.resize(static_cast<std::size_t>(m.cols()));
+    for (std::size_t j = 0; j < chosen.size(); ++j) chosen[j] = static_cast<int>(j);
+  }
+  Eigen::MatrixXd sub(m.rows(), static_cast<Eigen::Index>(chosen.size()));
+  for (std::size_t j = 0; j < chosen.size(); ++j) sub.col(static_cast<Eigen::Index>(j)) = m.col(chosen[j]);
+  const Eigen::MatrixXd magnitudes = sub.cwiseAbs();
   auto float_error = [&](const Eigen::VectorXd& c) {
-    return kFloatEpsilon * std::sqrt((magnitudes * c.cwiseAbs()).squaredNorm() / static_cast<double>(m.rows()));
+    return kFloatEpsilon * std::sqrt((magnitudes * c.cwiseAbs()).squaredNorm() / static_cast<double>(sub.rows()));
   };
-  Eigen::VectorXd c = solve_least_squares(m, target, max_terms, 0.0);
+  Eigen::VectorXd c = qr_solve(sub, t);
   for (double ridge = 1e-14; float_error(c) > kFloatBudget && ridge < 1e-5; ridge *= std::sqrt(10.0))
-    c = solve_least_squares(m, target, max_terms, ridge);
-  return c;
+    c = qr_solve(sub, t, ridge);
+  c *= ts;
+  if (residual2) *residual2 = (sub * c - target).squaredNorm();
+  Eigen::VectorXd full = Eigen::VectorXd::Zero(m.cols());
+  for (std::size_t j = 0; j < chosen.size(); ++j) full[chosen[j]] = c[static_cast<Eigen::Index>(j)];
+  return full;
 }
 
-/// The largest |value| of a target, so that every target is solved at a scale near 1.
-double target_scale(const Eigen::MatrixXd& t) {
-  const double s = t.cwiseAbs().maxCoeff();
-  return s > 0 && std::isfinite(s) ? s : 1.0;
+/// A basis function as a term of the polynomial it becomes: its exponents in that polynomial's
+/// variables, and what its coefficient is divided by to undo the scaling of the variables.
+struct BasisTerm {
+  std::array<int, 5> exponents{};
+  double scale = 1;
+};
+
+/// The polynomial in `num_vars` variables whose terms are `terms` with the coefficients
+/// c[first], c[first + 1], ...; zero coefficients (not chosen) are left out.
+SparsePoly sparse_from(const Eigen::VectorXd& c, Eigen::Index first, const std::vector<BasisTerm>& terms,
+                       int num_vars) {
+  SparsePoly p;
+  p.num_vars = num_vars;
+  for (std::size_t j = 0; j < terms.size(); ++j) {
+    const double coefficient = c[first + static_cast<Eigen::Index>(j)];
+    if (coefficient == 0) continue;
+    p.coefficients.push_back(coefficient / terms[j].scale);
+    for (int i = 0; i < num_vars; ++i) p.exponents.push_back(static_cast<std::uint8_t>(terms[j].exponents[i]));
+  }
+  return p;
 }
 
 // --- The symmetric form -----------------------------------------------------------------------
+
+/// The invariant monomials of ray degree <= max_degree as basis terms: rho^a mu^b nu^c dl^e,
+/// times the extra scale of the ray variable they multiply (1 for scalars).
+std::vector<BasisTerm> invariant_terms(int max_degree, bool spectral, const Scales& s, double times) {
+  std::vector<BasisTerm> terms;
+  for (const auto& e : invariant_exponents(max_degree, spectral))
+    terms.push_back({{e[0], e[1], e[2], e[3], 0}, invariant_scale(e, s) * times});
+  return terms;
+}
 
 /// Fits vector outputs (fx, fy) = a (x, y) + b (dx, dy), one per column pair of `targets` (rows
 /// 2 per ray: the x component, then y), over the rays `rows`.
@@ -410,7 +425,7 @@ std::vector<RadialPair> fit_pairs(const std::vector<TrainingRay>& rays, const st
                                   const std::vector<std::array<double, 2>>& targets_x_y, std::size_t outputs,
                                   int degree, bool spectral, const Scales& s, int max_terms,
                                   double* first_residual2 = nullptr) {
-  const auto basis = invariant_basis(degree - 1, spectral);
+  const auto basis = invariant_exponents(degree - 1, spectral);
   const Eigen::Index nb = static_cast<Eigen::Index>(basis.size()), n = static_cast<Eigen::Index>(rows.size());
   Eigen::MatrixXd m(2 * n, 2 * nb);
   Eigen::MatrixXd t(2 * n, static_cast<Eigen::Index>(outputs));
@@ -429,26 +444,14 @@ std::vector<RadialPair> fit_pairs(const std::vector<TrainingRay>& rays, const st
       t(n + r, static_cast<Eigen::Index>(k)) = targets_x_y[r * outputs + k][1];
     }
   }
+  const int ni = spectral ? 4 : 3;
+  const auto a_terms = invariant_terms(degree - 1, spectral, s, s[0]);
+  const auto b_terms = invariant_terms(degree - 1, spectral, s, s[2]);
   std::vector<RadialPair> pairs;
   for (std::size_t k = 0; k < outputs; ++k) {
-    const Eigen::VectorXd target = t.col(static_cast<Eigen::Index>(k));
-    const double ts = target_scale(target);
-    const Eigen::VectorXd c = solve_for_float(m, target / ts, max_terms);
-    if (k == 0 && first_residual2) *first_residual2 = (ts * (m * c) - target).squaredNorm();
-    RadialPair p;
-    const int ni = spectral ? 4 : 3;
-    p.a.num_vars = p.b.num_vars = ni;
-    for (Eigen::Index j = 0; j < nb; ++j) {
-      const double scale = invariant_scale(basis[j], s);
-      auto add = [&](SparsePoly& poly, double coefficient) {
-        if (coefficient == 0) return;
-        poly.coefficients.push_back(coefficient);
-        for (int i = 0; i < ni; ++i) poly.exponents.push_back(static_cast<std::uint8_t>(basis[j][i]));
-      };
-      add(p.a, ts * c[j] / (scale * s[0]));
-      add(p.b, ts * c[nb + j] / (scale * s[2]));
-    }
-    pairs.push_back(std::move(p));
+    const Eigen::VectorXd c =
+        solve(m, t.col(static_cast<Eigen::Index>(k)), max_terms, k == 0 ? first_residual2 : nullptr);
+    pairs.push_back(RadialPair{sparse_from(c, 0, a_terms, ni), sparse_from(c, nb, b_terms, ni)});
   }
   return pairs;
 }
@@ -456,7 +459,7 @@ std::vector<RadialPair> fit_pairs(const std::vector<TrainingRay>& rays, const st
 SparsePoly fit_scalar_invariant(const std::vector<TrainingRay>& rays, const std::vector<std::size_t>& rows,
                                 const std::vector<double>& target_values, int degree, bool spectral, const Scales& s,
                                 int max_terms) {
-  const auto basis = invariant_basis(degree, spectral);
+  const auto basis = invariant_exponents(degree, spectral);
   const Eigen::Index nb = static_cast<Eigen::Index>(basis.size()), n = static_cast<Eigen::Index>(rows.size());
   Eigen::MatrixXd m(n, nb);
   Eigen::VectorXd t(n);
@@ -465,16 +468,7 @@ SparsePoly fit_scalar_invariant(const std::vector<TrainingRay>& rays, const std:
     for (Eigen::Index j = 0; j < nb; ++j) m(r, j) = invariant_monomial(inv, basis[j]);
     t[r] = target_values[r];
   }
-  const double ts = target_scale(t);
-  const Eigen::VectorXd c = solve_for_float(m, t / ts, max_terms);
-  SparsePoly p;
-  p.num_vars = spectral ? 4 : 3;
-  for (Eigen::Index j = 0; j < nb; ++j) {
-    if (c[j] == 0) continue;
-    p.coefficients.push_back(ts * c[j] / invariant_scale(basis[j], s));
-    for (int i = 0; i < p.num_vars; ++i) p.exponents.push_back(static_cast<std::uint8_t>(basis[j][i]));
-  }
-  return p;
+  return sparse_from(solve(m, t, max_terms), 0, invariant_terms(degree, spectral, s, 1.0), spectral ? 4 : 3);
 }
 
 // --- The general form -------------------------------------------------------------------------
@@ -494,23 +488,16 @@ std::vector<SparsePoly> fit_general(const std::vector<TrainingRay>& rays, const 
       m(r, j) = mono;
     }
   }
-  std::vector<SparsePoly> out;
-  for (Eigen::Index k = 0; k < targets.cols(); ++k) {
-    const Eigen::VectorXd target = targets.col(k);
-    const double ts = target_scale(target);
-    const Eigen::VectorXd c = solve_for_float(m, target / ts, max_terms);
-    if (k == 0 && first_residual2) *first_residual2 = (ts * (m * c) - target).squaredNorm();
-    SparsePoly p;
-    p.num_vars = num_vars;
-    for (Eigen::Index j = 0; j < nb; ++j) {
-      if (c[j] == 0) continue;
-      double scale = 1;
-      for (int i = 0; i < 5; ++i) scale *= ipow(s[i], basis[j][i]);
-      p.coefficients.push_back(ts * c[j] / scale);
-      for (int i = 0; i < num_vars; ++i) p.exponents.push_back(static_cast<std::uint8_t>(basis[j][i]));
-    }
-    out.push_back(std::move(p));
+  std::vector<BasisTerm> terms;
+  for (const auto& e : basis) {
+    double scale = 1;
+    for (int i = 0; i < 5; ++i) scale *= ipow(s[i], e[i]);
+    terms.push_back({e, scale});
   }
+  std::vector<SparsePoly> out;
+  for (Eigen::Index k = 0; k < targets.cols(); ++k)
+    out.push_back(sparse_from(solve(m, targets.col(k), max_terms, k == 0 ? first_residual2 : nullptr), 0, terms,
+                              num_vars));
   return out;
 }
 
@@ -550,10 +537,9 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
   std::vector<std::size_t> passing;
   for (std::size_t i = 0; i < rays.size(); ++i)
     if (rays[i].passes) passing.push_back(i);
-  // Enough rays to determine the largest basis several times over.
   const std::size_t unknowns =
-      rotational ? 2 * invariant_basis(D - 1, spectral).size() : parity_basis(D, N, 1, 0).size();
-  if (passing.size() < 3 * unknowns)
+      rotational ? 2 * invariant_exponents(D - 1, spectral).size() : parity_basis(D, N, 1, 0).size();
+  if (passing.size() < kRaysPerUnknown * unknowns)
     throw Error("--fit", fmt::format("only {} of {} traced rays pass the lens, too few for {} unknowns at degree {} "
                                      "(raise --train-rays or lower --degree)",
                                      passing.size(), rays.size(), unknowns, D));
@@ -613,7 +599,7 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
       const std::size_t i = first_aperture + a;
       std::vector<std::array<double, 2>> hits;
       for (std::size_t r : aperture_rows[a]) hits.push_back(rays[r].hits[i]);
-      if (aperture_rows[a].size() < 3 * 2 * invariant_basis(aperture_degree - 1, spectral).size()) {
+      if (aperture_rows[a].size() < kRaysPerUnknown * 2 * invariant_exponents(aperture_degree - 1, spectral).size()) {
         // Too few rays reach it to fit anything: it is never the one that decides.
         form.apertures.push_back(RadialPair{SparsePoly{form.num_invariants, {}, {}},
                                             SparsePoly{form.num_invariants, {}, {}}});
@@ -643,7 +629,7 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
     for (std::size_t a = 0; a < out.apertures.size(); ++a) {
       const std::size_t i = first_aperture + a;
       const auto& rows = aperture_rows[a];
-      if (rows.size() < 3 * parity_basis(aperture_degree, N, 1, 0).size()) {
+      if (rows.size() < kRaysPerUnknown * parity_basis(aperture_degree, N, 1, 0).size()) {
         out.apertures[a].x = out.apertures[a].y = SparsePoly{N, {}, {}};
         continue;
       }
@@ -658,24 +644,17 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
     }
   }
 
-  // The domain: the box of the inputs of the rays that pass.
+  // The domain: the box of the inputs of the rays that pass, symmetric about 0 as the lens is
+  // (mirror planes x = 0 and y = 0) and 2 % wider than the rays drawn, whose extremes are random
+  // (the field and pupil were sampled with margins); in the wavelength, the range drawn from.
+  out.domain = InputDomain{};
   out.domain.fitted = true;
-  out.domain.lo.fill(INFINITY);
-  out.domain.hi.fill(-INFINITY);
-  for (std::size_t r : passing)
-    for (int v = 0; v < 5; ++v) {
-      out.domain.lo[v] = std::min(out.domain.lo[v], rays[r].in[v]);
-      out.domain.hi[v] = std::max(out.domain.hi[v], rays[r].in[v]);
-    }
-
-  // The lens is mirror symmetric in x and y, and so is the domain it holds over; 2 % wider than
-  // the rays drawn, whose extremes are random (the field and pupil were sampled with margins).
   for (int v = 0; v < 4; ++v) {
-    const double m = 1.02 * std::max(std::abs(out.domain.lo[v]), std::abs(out.domain.hi[v]));
-    out.domain.lo[v] = -m;
-    out.domain.hi[v] = m;
+    double m = 0;
+    for (std::size_t r : passing) m = std::max(m, std::abs(rays[r].in[v]));
+    out.domain.lo[v] = -1.02 * m;
+    out.domain.hi[v] = 1.02 * m;
   }
-  // The wavelengths are the range they were drawn from, not the extremes drawn.
   if (spectral) {
     const auto lambdas = wavelength_range(lens);
     out.domain.lo[4] = lambdas[0] - out.wavelength_nm;

@@ -16,10 +16,10 @@
 // (compile/symmetric_form.h: A (x, y) + B (dx, dy) with A, B polynomials in the invariants), so
 // it stays symmetric and has far fewer unknowns; other lenses (cylinders) in the monomials of
 // the parity the lens's two mirror planes allow. Variables are scaled to the domain, the least
-// squares problems solved by column-pivoting Householder QR (Eigen), never by the normal
-// equations. With max_terms, each output keeps that many basis functions, chosen greedily by
-// orthogonal least squares (the column that most reduces the residual after orthogonalising
-// against those already chosen).
+// squares problems solved by Householder QR (Eigen; with column pivoting where the rays leave
+// the basis rank deficient), never by the normal equations. With max_terms, each output keeps
+// that many basis functions, chosen greedily by orthogonal least squares (the column that most
+// reduces the residual after orthogonalising against those already chosen).
 #pragma once
 
 #include <array>

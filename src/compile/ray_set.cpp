@@ -209,4 +209,14 @@ Accuracy compare_results(const std::vector<TraceResult>& reference, const std::v
   return a;
 }
 
+Accuracy cpu_accuracy(const Lens& lens, const CompiledLens& compiled, const RaySet& set) {
+  const ExactReference reference = exact_reference(lens, compiled);
+  std::vector<TraceResult> exact, poly;
+  for (const RayIn& r : set.rays) {
+    exact.push_back(trace_exact(reference.lens, r, reference.options));
+    poly.push_back(evaluate_compiled(compiled, r));
+  }
+  return compare_results(exact, poly, set.field);
+}
+
 }  // namespace polyopt

@@ -51,4 +51,8 @@ struct Accuracy {
 Accuracy compare_results(const std::vector<TraceResult>& reference, const std::vector<TraceResult>& test,
                          const std::vector<double>& field);
 
+/// The accuracy of `compiled` over `set` (made with ray_set_options_for(compiled, ...)) against
+/// the exact tracer, both on the CPU: what `polyopt compile` reports.
+Accuracy cpu_accuracy(const Lens& lens, const CompiledLens& compiled, const RaySet& set);
+
 }  // namespace polyopt

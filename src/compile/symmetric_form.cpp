@@ -8,6 +8,17 @@
 #include "poly/trunc_poly.h"
 
 namespace polyopt {
+
+std::vector<std::array<int, 4>> invariant_exponents(int max_degree, bool spectral) {
+  std::vector<std::array<int, 4>> exps;
+  const int last = spectral ? max_degree : 0;
+  for (int a = 0; 2 * a <= max_degree; ++a)
+    for (int b = 0; 2 * (a + b) <= max_degree; ++b)
+      for (int c = 0; 2 * (a + b + c) <= max_degree; ++c)
+        for (int e = 0; e <= last && 2 * (a + b + c) + e <= max_degree; ++e) exps.push_back({a, b, c, e});
+  return exps;
+}
+
 namespace {
 
 /// A column of the least-squares matrix: its non-zero entries.
@@ -166,20 +177,15 @@ class Decomposer {
   }
 
  private:
-  /// Invariant monomials rho^a mu^b nu^c dl^e of ray degree 2 (a + b + c) + e <= max_degree.
+  /// The invariant monomials of invariant_exponents(), as polynomials in the ray's variables.
   void basis(int max_degree, std::vector<std::array<int, 4>>& exps, std::vector<Poly>& polys) const {
-    const int last = N == 5 ? max_degree : 0;
-    for (int a = 0; 2 * a <= max_degree; ++a)
-      for (int b = 0; 2 * (a + b) <= max_degree; ++b)
-        for (int c = 0; 2 * (a + b + c) <= max_degree; ++c)
-          for (int e = 0; e <= last && 2 * (a + b + c) + e <= max_degree; ++e) {
-            const std::array<int, 4> ex{a, b, c, e};
-            Poly m = Poly::constant(1.0, degree_);
-            for (std::size_t i = 0; i < invariants_.size(); ++i)
-              if (ex[i]) m = m * pow(invariants_[i], ex[i]);
-            exps.push_back(ex);
-            polys.push_back(m);
-          }
+    for (const std::array<int, 4>& ex : invariant_exponents(max_degree, N == 5)) {
+      Poly m = Poly::constant(1.0, degree_);
+      for (std::size_t i = 0; i < invariants_.size(); ++i)
+        if (ex[i]) m = m * pow(invariants_[i], ex[i]);
+      exps.push_back(ex);
+      polys.push_back(m);
+    }
   }
 
   std::vector<double> dense(const SparsePoly& p) const {

@@ -11,6 +11,7 @@
 // them only if they reproduce every coefficient; it returns nothing for other lenses.
 #pragma once
 
+#include <array>
 #include <optional>
 #include <vector>
 
@@ -30,6 +31,11 @@ struct SymmetricForm {
   SparsePoly transmittance;
   std::vector<RadialPair> apertures;  ///< in the order of CompiledLens::apertures
 };
+
+/// The exponents (a, b, c, e) of the invariant monomials rho^a mu^b nu^c dl^e of ray degree
+/// 2 (a + b + c) + e <= max_degree (e = 0 unless spectral): the basis of every polynomial of
+/// the symmetric form, recovered or fitted.
+std::vector<std::array<int, 4>> invariant_exponents(int max_degree, bool spectral);
 
 std::optional<SymmetricForm> find_symmetric_form(const CompiledLens& compiled);
 

@@ -72,9 +72,7 @@ ValidationReport validate_lens(const Lens& lens, const ValidateOptions& options,
   report.train_rms_um = compiled.fit.train_rms_um;
   report.double_precision = options.double_precision;
   report.compile_ms = 1000 * compiled.compile_seconds;
-  report.total_terms = compiled.modulation.num_terms();
-  for (const auto& p : compiled.main) report.total_terms += p.num_terms();
-  for (const auto& a : compiled.apertures) report.total_terms += a.x.num_terms() + a.y.num_terms();
+  report.total_terms = total_terms(compiled);
 
   const RaySet set = standard_rays(lens, ray_set_options_for(compiled, options.rays));
   const ExactReference reference = exact_reference(lens, compiled);

@@ -29,6 +29,8 @@ struct Surface {
   OpticalMaterial material;     ///< the medium after the surface
 
   double curvature() const { return radius == 0.0 ? 0.0 : 1.0 / radius; }
+  /// Whether a ray meeting the surface at (x, y) passes its rim (a point exactly on it passes; NaN fails).
+  bool within_rim(double x, double y) const { return x * x + y * y <= semi_diameter * semi_diameter; }
   bool is_aspheric() const { return !aspheric.empty(); }
 };
 

@@ -32,11 +32,12 @@ TraceResult trace_exact(const Lens& lens, const RayIn& in, const TraceOptions& o
   PlaneRay<double> ray{in.x, in.y, in.dx, in.dy, 1.0};
   const double lambda = in.lambda_nm;
   auto index = [lambda](const OpticalMaterial& m) { return m.get_index(lambda); };
+  if (options.hits) options.hits->assign(lens.surfaces.size(), {NAN, NAN});
   auto rims = [&](std::size_t i, double x, double y) {
+    if (options.hits) (*options.hits)[i] = {x, y};
     if (!options.check_rims) return BlockReason::none;
     const Surface& s = lens.surfaces[i];
-    if (x * x + y * y > s.semi_diameter * s.semi_diameter)
-      return s.stop ? BlockReason::stop : BlockReason::rim;
+    if (!s.within_rim(x, y)) return s.stop ? BlockReason::stop : BlockReason::rim;
     return BlockReason::none;
   };
   double transmittance = 1.0;

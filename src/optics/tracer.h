@@ -3,8 +3,10 @@
 // in double, with the blocking tests (miss, TIR, rims, stop, Newton failure) switched on.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "optics/surface.h"
 
@@ -42,6 +44,9 @@ struct TraceOptions {
   double image_distance_mm = NAN;  ///< last vertex to image plane; NaN = the last surface's thickness
   bool lambert = false;            ///< multiply the transmittance by the direction cosine at the image
   bool check_rims = true;          ///< test each surface's semi-diameter and the stop
+  /// When set: where the ray meets each surface, one entry per surface, NaN past where it stopped
+  /// (with check_rims false, at every surface it physically reaches).
+  std::vector<std::array<double, 2>>* hits = nullptr;
 };
 
 TraceResult trace_exact(const Lens& lens, const RayIn& ray, const TraceOptions& options = {});

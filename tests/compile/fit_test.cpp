@@ -45,17 +45,8 @@ CompiledLens compile(const Lens& lens, int degree, bool fit, CompileOptions o = 
   return compile_lens(lens, o);
 }
 
-/// The accuracy of `c` on the standard rays against the exact tracer, as `polyopt compile`
-/// reports it.
 Accuracy standard_accuracy(const Lens& lens, const CompiledLens& c, const RaySetOptions& ro) {
-  const RaySet set = standard_rays(lens, ro);
-  const ExactReference reference = exact_reference(lens, c);
-  std::vector<TraceResult> exact, poly;
-  for (const RayIn& r : set.rays) {
-    exact.push_back(trace_exact(reference.lens, r, reference.options));
-    poly.push_back(evaluate_compiled(c, r));
-  }
-  return compare_results(exact, poly, set.field);
+  return cpu_accuracy(lens, c, standard_rays(lens, ro));
 }
 Accuracy standard_accuracy(const Lens& lens, const CompiledLens& c) {
   return standard_accuracy(lens, c, ray_set_options_for(c, 2000));
