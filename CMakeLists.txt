@@ -73,7 +73,18 @@ target_link_libraries(polyopt PUBLIC fmt::fmt nlohmann_json::nlohmann_json OpenC
 
 if(POLYOPT_BUILD_CLI)
   find_package(CLI11 REQUIRED)
-  add_executable(polyopt_cli src/cli/main.cpp src/cli/commands.cpp)
+  add_executable(polyopt_cli
+    src/cli/main.cpp
+    src/cli/commands.cpp
+    src/cli/common.cpp
+    src/cli/compile_command.cpp
+    src/cli/focus_command.cpp
+    src/cli/eval_command.cpp
+    src/cli/print_command.cpp
+    src/cli/glass_command.cpp
+    src/cli/validate_command.cpp
+    src/cli/bench_command.cpp
+    src/cli/devices_command.cpp)
   set_target_properties(polyopt_cli PROPERTIES OUTPUT_NAME polyopt)
   target_link_libraries(polyopt_cli PRIVATE polyopt::polyopt CLI11::CLI11 polyopt_warnings)
 

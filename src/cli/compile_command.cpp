@@ -1,0 +1,141 @@
+// polyopt compile: a lens into NAME.poly and NAME.cl, with its accuracy summary.
+#include <fmt/format.h>
+
+#include <cmath>
+#include <iostream>
+
+#include "base/error.h"
+#include "cli/command.h"
+#include "cli/common.h"
+#include "base/atomic_file.h"
+#include "compile/compiler.h"
+#include "compile/prescription.h"
+#include "emit/blob.h"
+#include "emit/opencl_emitter.h"
+
+namespace polyopt::cli {
+namespace {
+
+struct CompileCommand final : Command {
+  std::string lens_path, out_dir = ".";
+  CompileFlags flags;
+  double target_um = 0;
+  bool as_json = false;
+  void setup(CLI::App* app) override {
+    app->add_option("LENS.json", lens_path, "Lens prescription")->required();
+    app->add_option("-o,--output", out_dir, "Directory for NAME.poly and NAME.cl (default .)");
+    flags.add(app);
+    app->add_option("--target-um", target_um,
+                    "Pick the cheapest system (Taylor or fit, lowest degree) whose RMS error over 0-80 % of the "
+                    "field is at most this")
+        ->check(CLI::PositiveNumber);
+    app->add_flag("--json", as_json, "Print the summary as JSON");
+  }
+
+  /// The cheapest system that meets --target-um: degree by degree, Taylor (unless --fit) before a
+  /// fit of the same degree, judged on the standard rays (independent of a fit's training rays).
+  CompiledLens cheapest(const Lens& lens, Accuracy& accuracy) const {
+    std::string best;
+    double best_um = INFINITY;
+    for (int degree = 1; degree <= kMaxDegree; degree += 2)
+      for (bool fit : {false, true}) {
+        if (flags.fit && !fit) continue;
+        CompileOptions o = flags.options();
+        o.degree = degree;
+        o.fit = fit;
+        CompiledLens c;
+        try {
+          c = compile_lens(lens, o);
+        } catch (const Error&) {
+          continue;  // too few rays for this degree's unknowns, or too much memory: try the next
+        }
+        accuracy = standard_accuracy(lens, c, 2000);
+        const double um = accuracy.inner.rms_position_um;
+        if (um <= target_um) return c;
+        if (um < best_um) {
+          best_um = um;
+          best = fmt::format("{} of degree {} with {:.3g} um", fit ? "a fit" : "the Taylor expansion", degree, um);
+        }
+      }
+    throw Error("--target-um", fmt::format("no system reaches {} um RMS over 0-80 % of the field; the best was {}",
+                                           target_um, best.empty() ? "none" : best));
+  }
+
+  int run() override {
+    const Lens lens = load_lens(lens_path);
+    Accuracy a;
+    CompiledLens c;
+    if (target_um > 0) {
+      c = cheapest(lens, a);
+    } else {
+      c = compile_lens(lens, flags.options());
+      a = standard_accuracy(lens, c, 2000);
+    }
+    const std::string name = stem_of(lens_path);
+    const std::string blob_path = out_dir + "/" + name + ".poly", cl_path = out_dir + "/" + name + ".cl";
+    const std::string blob = write_blob(c);
+    const std::string cl = emit_opencl(c);
+    write_file_atomically(blob_path, blob);
+    write_file_atomically(cl_path, cl);
+    const char* names[4] = {"x", "y", "dx", "dy"};
+    const char* method = c.domain.fitted ? "fit" : "taylor";
+    if (as_json) {
+      json terms;
+      for (int k = 0; k < 4; ++k) terms[names[k]] = c.main[k].num_terms();
+      terms["transmittance"] = c.modulation.num_terms();
+      terms["apertures"] = aperture_terms(c);
+      terms["total"] = total_terms(c);
+      json j{{"lens", lens.name}, {"method", method}, {"degree", c.degree}, {"variables", c.num_vars},
+             {"wavelength_nm", c.wavelength_nm}, {"reverse", c.reverse},
+             {"image_distance_mm", c.image_distance_mm}, {"terms", terms}, {"apertures", c.apertures.size()},
+             {"paraxial", paraxial_json(c.paraxial)}, {"compile_ms", 1000 * c.compile_seconds}};
+      // The training error (on the rays fitted to) and the test error (on the standard rays,
+      // which a fit never sees), kept apart: only the second says how good the system is.
+      j["train_rms_um"] = finite_or_null(c.fit.train_rms_um);
+      j["test_rms_um"] = json{{"0-80%", a.inner.rms_position_um}, {"80-100%", a.zones[2].rms_position_um}};
+      if (c.domain.fitted) {
+        j["fit_ms"] = 1000 * c.fit.seconds;
+        j["train_rays"] = c.fit.train_rays;
+        j["traced_rays"] = c.fit.traced_rays;
+        j["symmetric_form"] = c.fit.symmetric;
+        json lo = json::array(), hi = json::array();
+        for (int v = 0; v < c.num_vars; ++v) {
+          lo.push_back(c.domain.lo[v]);
+          hi.push_back(c.domain.hi[v]);
+        }
+        j["domain"] = json{{"lo", lo}, {"hi", hi}};
+      }
+      j["accuracy"] = accuracy_json(a);
+      j["outputs"] = {blob_path, cl_path};
+      std::cout << j.dump(2) << "\n";
+      return 0;
+    }
+    const auto& p = c.paraxial;
+    fmt::print("{}: {} of degree {}, {} variables{}, lambda0 {} nm\n", lens.name,
+               c.domain.fitted ? "fit" : "Taylor expansion", c.degree, c.num_vars,
+               c.reverse ? ", image -> object" : "", c.wavelength_nm);
+    fmt::print("  terms: x {}, y {}, dx {}, dy {}, transmittance {}; {} apertures\n", c.main[0].num_terms(),
+               c.main[1].num_terms(), c.main[2].num_terms(), c.main[3].num_terms(), c.modulation.num_terms(),
+               c.apertures.size());
+    fmt::print("  focus: EFL {:.4f} mm, BFL {:.4f} mm, image plane {:.4f} mm after the last vertex, f/{:.2f}\n",
+               p.y.efl, p.y.bfl, c.image_distance_mm, p.y.f_number);
+    if (std::abs(p.x.efl - p.y.efl) > 1e-9 * std::abs(p.y.efl))
+      fmt::print("  x section: EFL {:.4f} mm, BFL {:.4f} mm\n", p.x.efl, p.x.bfl);
+    if (c.domain.fitted)
+      fmt::print("  fit: {} training rays that pass ({} traced){}, training RMS {:.3g} um, in {:.0f} ms\n",
+                 c.fit.train_rays, c.fit.traced_rays, c.fit.symmetric ? ", in the symmetric form" : "",
+                 c.fit.train_rms_um, 1000 * c.fit.seconds);
+    fmt::print("  accuracy vs exact tracer ({} rays, {} pass both): RMS {:.3g} um, p99 {:.3g} um, max {:.3g} um "
+               "(0-80 % field: RMS {:.3g} um; 80-100 %: {:.3g} um); vignetting agreement {:.2f} %\n",
+               a.rays, a.both_valid, a.all.rms_position_um, a.all.p99_position_um, a.all.max_position_um,
+               a.inner.rms_position_um, a.zones[2].rms_position_um, 100 * a.vignetting_agreement);
+    fmt::print("  compiled in {:.2f} ms; wrote {} and {}\n", 1000 * c.compile_seconds, blob_path, cl_path);
+    return 0;
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<Command> make_compile_command() { return std::make_unique<CompileCommand>(); }
+
+}  // namespace polyopt::cli
