@@ -24,6 +24,9 @@ void CompileFlags::add(CLI::App* app, bool all) {
   app->add_option("--train-rays", train_rays, "With --fit: rays that pass the lens to train on (default 20000)")
       ->check(CLI::Range(1, 10000000));
   app->add_option("--seed", seed, "With --fit: random seed of the training rays (default 1)");
+  app->add_option("--fit-variables", fit_variables,
+                  "With --fit: 'pupil-angle' (default: entrance-pupil position and angle, docs/fitting.md) or 'ray'")
+      ->check(CLI::IsMember({"pupil-angle", "ray"}));
   if (!all) return;
   app->add_flag("--spectral", spectral, "Wavelength as fifth variable (expanded in lambda - lambda0)");
   app->add_flag("--reverse", reverse, "Image -> object (rays start on the sensor)");
@@ -50,6 +53,7 @@ CompileOptions CompileFlags::options() const {
   o.max_terms = max_terms;
   o.train_rays = train_rays;
   o.seed = seed;
+  o.fit_variables = fit_variables == "ray" ? FitVariables::ray : FitVariables::pupil_angle;
   return o;
 }
 

@@ -95,8 +95,7 @@ struct EvalCommand final : Command {
         throw Error(rays_path + ":" + std::to_string(reader.line()),
                     fmt::format("rays at {} nm, but the polynomials are for {} nm only (compile with --spectral)",
                                 ray.lambda_nm, compiled.wavelength_nm));
-      const double v[5] = {ray.x, ray.y, ray.dx, ray.dy, ray.lambda_nm - compiled.wavelength_nm};
-      outside += !exact && !compiled.domain.contains(v, compiled.num_vars);
+      outside += !exact && !in_domain(compiled, ray);
       ++rays;
       block.push_back(ray);
       if (block.size() == kBlock) flush();

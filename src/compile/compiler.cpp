@@ -177,6 +177,14 @@ ExactReference exact_reference(const Lens& lens, const CompiledLens& c) {
   return r;
 }
 
+bool in_domain(const CompiledLens& c, const RayIn& ray) {
+  if (!c.domain.fitted) return true;
+  if (!(ray.dx * ray.dx + ray.dy * ray.dy < 1)) return false;
+  double v[5] = {ray.x, ray.y, ray.dx, ray.dy, ray.lambda_nm - c.wavelength_nm};
+  c.input.apply(v);
+  return c.domain.contains(v, c.num_vars);
+}
+
 TraceResult evaluate_compiled(const CompiledLens& c, const RayIn& ray) {
   TraceResult out;
   // The wavelength matters (and must be finite) only to a spectral system.
@@ -185,7 +193,8 @@ TraceResult evaluate_compiled(const CompiledLens& c, const RayIn& ray) {
     out.reason = BlockReason::invalid_ray;
     return out;
   }
-  const double x[5] = {ray.x, ray.y, ray.dx, ray.dy, ray.lambda_nm - c.wavelength_nm};
+  double x[5] = {ray.x, ray.y, ray.dx, ray.dy, ray.lambda_nm - c.wavelength_nm};
+  c.input.apply(x);
   for (const Aperture& a : c.apertures) {
     const double ax = a.x.evaluate(x), ay = a.y.evaluate(x);
     if (!(ax * ax + ay * ay <= a.radius * a.radius)) {

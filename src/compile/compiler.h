@@ -22,6 +22,8 @@
 
 namespace polyopt {
 
+enum class FitVariables { pupil_angle, ray };
+
 struct CompileOptions {
   int degree = 5;                ///< 1..15
   bool spectral = false;         ///< wavelength as fifth input variable
@@ -45,6 +47,9 @@ struct CompileOptions {
   int max_terms = 0;          ///< fit: basis functions per output, chosen greedily (0 = all of the basis)
   int train_rays = 20000;     ///< fit: rays that pass the lens to train on
   std::uint64_t seed = 1;     ///< fit: the training rays' random seed (same seed, same blob)
+  /// fit: the variables of a forward fit (InputVariables); `ray` keeps the first-vertex ray, for
+  /// comparison.
+  FitVariables fit_variables = FitVariables::pupil_angle;
 };
 
 /// The inputs a polynomial system was made for: per variable (x, y, dx, dy, lambda - lambda0),
@@ -61,6 +66,43 @@ struct InputDomain {
   }
   /// "x in [-12.5, 12.5], y in [...], ..." for the first num_vars variables.
   std::string describe(int num_vars) const;
+};
+
+/// The variables a system's polynomials are functions of. A Taylor expansion uses the ray itself,
+/// (x, y, dx, dy) on the first-vertex plane. A forward fit uses the ray's crossing with the plane
+/// of the paraxial entrance pupil and its direction scaled to its angle from the axis:
+///   x~ = x + z dx / dz,  y~ = y + z dy / dz,  (dx~, dy~) = (dx, dy) asin(s) / s,  s = |(dx, dy)|,
+/// with z the pupil's distance after the first vertex. On a wide-angle lens the first-vertex
+/// position of the rays through the stop moves with the field far more than their pupil position,
+/// and a fisheye's image height goes with the angle, not its sine: in these variables the ray map
+/// is much closer to a polynomial (docs/fitting.md has the measurements). Both changes are
+/// rotationally symmetric and keep the parities of the mirror planes, so the symmetric form and
+/// the parity basis hold in them unchanged. Stored in the blob; every evaluator applies it first.
+struct InputVariables {
+  bool pupil_angle = false;  ///< false: the ray itself
+  double pupil_mm = 0;       ///< z, the plane of the positions after the first vertex
+  /// (x, y, dx, dy) -> (x~, y~, dx~, dy~), in place; the ray must have dx^2 + dy^2 < 1.
+  void apply(double v[4]) const {
+    if (!pupil_angle) return;
+    const double s2 = v[2] * v[2] + v[3] * v[3], s = std::sqrt(s2), dz = std::sqrt(1 - s2);
+    v[0] += pupil_mm * v[2] / dz;
+    v[1] += pupil_mm * v[3] / dz;
+    // asin(s)/s, by its series where the quotient loses digits.
+    const double g = s > 1e-4 ? std::asin(s) / s : 1 + s2 / 6;
+    v[2] *= g;
+    v[3] *= g;
+  }
+  /// The inverse of apply: the fit's variables -> the ray (x, y, dx, dy); angles below pi/2.
+  void to_ray(double v[4]) const {
+    if (!pupil_angle) return;
+    const double theta = std::hypot(v[2], v[3]);
+    const double g = theta > 1e-4 ? std::sin(theta) / theta : 1 - theta * theta / 6;
+    v[2] *= g;
+    v[3] *= g;
+    const double dz = std::sqrt(1 - v[2] * v[2] - v[3] * v[3]);
+    v[0] -= pupil_mm * v[2] / dz;
+    v[1] -= pupil_mm * v[3] / dz;
+  }
 };
 
 /// What a fit did (compile/fit.h): its training error and cost.
@@ -95,6 +137,8 @@ struct CompiledLens {
   /// it was trained on (x, y, dx, dy[, lambda - lambda0]); a Taylor expansion has no box
   /// (fitted = false). Stored in the blob.
   InputDomain domain;
+  /// The variables the polynomials (and the domain box) are in; see InputVariables.
+  InputVariables input;
   ParaxialData paraxial;           ///< at lambda0 (not stored in the blob)
   double compile_seconds = 0;      ///< not stored in the blob
   FitSummary fit;                  ///< not stored in the blob
@@ -149,5 +193,10 @@ ExactReference exact_reference(const Lens& lens, const CompiledLens& compiled);
 /// Evaluates the compiled polynomials for one ray: position, direction, transmittance and the
 /// aperture tests, exactly as the generated OpenCL C does (in double).
 TraceResult evaluate_compiled(const CompiledLens& compiled, const RayIn& ray);
+
+/// Whether the ray lies in the domain the polynomials hold for (always for a Taylor expansion):
+/// its fit's variables (InputVariables) within the box InputDomain. polyopt_blob_in_domain is the
+/// same test in C.
+bool in_domain(const CompiledLens& compiled, const RayIn& ray);
 
 }  // namespace polyopt

@@ -25,7 +25,8 @@ int degree_of(std::uint64_t k) {
 
 }  // namespace
 
-BatchEvaluator::BatchEvaluator(const CompiledLens& c) : num_vars_(c.num_vars), lambda0_(c.wavelength_nm) {
+BatchEvaluator::BatchEvaluator(const CompiledLens& c)
+    : num_vars_(c.num_vars), lambda0_(c.wavelength_nm), input_(c.input) {
   // A rotationally symmetric lens is evaluated in its symmetric form (compile/symmetric_form.h):
   // the same values from about a quarter of the terms. The sums are then, in order, A and B of
   // the position, C and D of the direction, the transmittance, and A and B of each aperture.
@@ -151,10 +152,12 @@ void evaluate_batch(const BatchEvaluator& e, const RayIn* rays, std::size_t n, T
       const RayIn& r = rays[start + std::min(l, count - 1)];
       ok[l] = std::isfinite(r.x) && std::isfinite(r.y) && std::isfinite(r.dx) && std::isfinite(r.dy) &&
               (num_vars_ == 4 || std::isfinite(r.lambda_nm)) && r.dx * r.dx + r.dy * r.dy < 1.0;
-      vx[l] = r.x;
-      vy[l] = r.y;
-      vdx[l] = r.dx;
-      vdy[l] = r.dy;
+      double v[4] = {r.x, r.y, r.dx, r.dy};
+      if (ok[l]) e.input_.apply(v);
+      vx[l] = v[0];
+      vy[l] = v[1];
+      vdx[l] = v[2];
+      vdy[l] = v[3];
       vdl[l] = r.lambda_nm - lambda0_;
     }
     m[0] = Lanes{} + 1.0;

@@ -31,6 +31,7 @@ class BatchEvaluator {
   bool symmetric_ = false;  ///< evaluating the rotationally symmetric form
   int slot_vars_ = 4;       ///< variables of the monomials: the ray's, or the invariants
   double lambda0_ = 550;
+  InputVariables input_;  ///< applied to each ray first
   // Monomial slots: 0 is 1, 1..num_vars the variables, then products parent * variable.
   std::vector<std::uint32_t> parent_;
   std::vector<std::uint8_t> var_;

@@ -117,6 +117,8 @@ void check_storable(const CompiledLens& lens, const std::string& where) {
             lens.domain.lo[v] <= lens.domain.hi[v]))
         throw Error(where, fmt::format("domain of variable {}: [{}, {}] is not a finite range", v, lens.domain.lo[v],
                                        lens.domain.hi[v]));
+  if (lens.input.pupil_angle && !std::isfinite(lens.input.pupil_mm))
+    throw Error(where, fmt::format("the pupil distance {} is not finite", lens.input.pupil_mm));
   for (int i = 0; i < 4; ++i) check_poly(lens.main[i], lens, kMainNames[i], where);
   check_poly(lens.modulation, lens, "modulation", where);
   if (lens.apertures.size() > std::numeric_limits<std::uint32_t>::max())
@@ -142,7 +144,8 @@ std::string write_blob(const CompiledLens& lens) {
   w.u32(static_cast<std::uint32_t>(lens.num_vars));
   w.u32(static_cast<std::uint32_t>(lens.degree));
   w.u32((lens.reverse ? POLYOPT_BLOB_FLAG_REVERSE : 0u) | (lens.lambert ? POLYOPT_BLOB_FLAG_LAMBERT : 0u) |
-        (lens.domain.fitted ? POLYOPT_BLOB_FLAG_FITTED : 0u));
+        (lens.domain.fitted ? POLYOPT_BLOB_FLAG_FITTED : 0u) |
+        (lens.input.pupil_angle ? POLYOPT_BLOB_FLAG_PUPIL_ANGLE : 0u));
   w.u32(static_cast<std::uint32_t>(lens.apertures.size()));
   w.f64(lens.wavelength_nm);
   w.f64(lens.image_distance_mm);
@@ -162,6 +165,7 @@ std::string write_blob(const CompiledLens& lens) {
     for (int v = 0; v < lens.num_vars; ++v) w.f64(lens.domain.lo[v]);
     for (int v = 0; v < lens.num_vars; ++v) w.f64(lens.domain.hi[v]);
   }
+  if (lens.input.pupil_angle) w.f64(lens.input.pupil_mm);
 
   // The length covers the checksum too; the checksum covers everything before it.
   std::string& out = w.str();
@@ -206,6 +210,8 @@ CompiledLens read_blob(const std::string& bytes, const std::string& where) {
       lens.domain.lo[v] = blob.domain_lo[v];
       lens.domain.hi[v] = blob.domain_hi[v];
     }
+  lens.input.pupil_angle = blob.pupil_angle != 0;
+  lens.input.pupil_mm = blob.pupil_mm;
   return lens;
 }
 

@@ -351,7 +351,8 @@ std::string emit_opencl(const CompiledLens& lens, const EmitOptions& options) {
   if (lens.domain.fitted) {
     // A fit holds where it was trained: say where, so a renderer can keep its rays inside.
     line("// Fitted by least squares to exactly traced rays (polyopt compile --fit), valid over the inputs");
-    line(fmt::format("// {}.", lens.domain.describe(nv)));
+    line(fmt::format("// {}{}.", lens.domain.describe(nv),
+                     lens.input.pupil_angle ? " of the fit's variables (below, in <prefix>_trace)" : ""));
   } else {
     line("// Taylor expansion about the axis ray.");
   }
@@ -402,7 +403,11 @@ std::string emit_opencl(const CompiledLens& lens, const EmitOptions& options) {
   line("");
 
   line(fmt::format("static inline int {}_trace(const {} in[5], {} out[4], {}* transmittance) {{", p, R, R, R));
-  for (int v = 0; v < 4; ++v) line(fmt::format("  const {} {} = in[{}];", R, kVariableNames[v], v));
+  // A fit in the entrance-pupil and angle variables (InputVariables) checks the ray as given,
+  // then changes to them: the polynomials below are functions of x, y, dx, dy.
+  const bool changed = lens.input.pupil_angle;
+  for (int v = 0; v < 4; ++v)
+    line(fmt::format("  const {} {}{} = in[{}];", R, changed ? "ray_" : "", kVariableNames[v], v));
   if (nv == 5) line(fmt::format("  const {} dl = in[4] - {};", R, src.literal(lens.wavelength_nm)));
   line("");
   line("  // The input must be a ray.");
@@ -410,11 +415,26 @@ std::string emit_opencl(const CompiledLens& lens, const EmitOptions& options) {
   // vectorises where a call to isfinite() may not.
   const std::string zero = src.literal(0.0);
   auto is_finite = [&](const char* v) { return fmt::format("{0} - {0} == {1}", v, zero); };
-  std::string finite = is_finite("x") + " && " + is_finite("y") + " && " + is_finite("dx") + " && " + is_finite("dy");
+  const std::string rx = changed ? "ray_x" : "x", ry = changed ? "ray_y" : "y", rdx = changed ? "ray_dx" : "dx",
+                    rdy = changed ? "ray_dy" : "dy";
+  std::string finite = is_finite(rx.c_str()) + " && " + is_finite(ry.c_str()) + " && " + is_finite(rdx.c_str()) +
+                       " && " + is_finite(rdy.c_str());
   if (nv == 5) finite += " && " + is_finite("dl");
   // Without early returns: every work item runs the same instructions, so an implementation
   // can vectorise across rays (PoCL on the CPU does); a blocked ray only clears `pass`.
-  line(fmt::format("  int pass = ({}) && dx * dx + dy * dy < {};", finite, src.literal(1.0)));
+  line(fmt::format("  int pass = ({}) && {} * {} + {} * {} < {};", finite, rdx, rdx, rdy, rdy, src.literal(1.0)));
+  if (changed) {
+    line("");
+    line(fmt::format("  // The fit's variables: the ray on the entrance-pupil plane {} mm after the first vertex, and",
+                     number(lens.input.pupil_mm)));
+    line("  // its direction scaled to its angle from the axis (asin(s)/s, by its series near the axis).");
+    line(fmt::format("  const {} s2 = ray_dx * ray_dx + ray_dy * ray_dy, s = sqrt(s2);", R));
+    line(fmt::format("  const {} to_pupil = {} / sqrt({} - s2);", R, src.literal(lens.input.pupil_mm), src.literal(1.0)));
+    line(fmt::format("  const {} g = s > {} ? asin(s) / s : {} + s2 * {};", R, src.literal(1e-4), src.literal(1.0),
+                     src.literal(1.0 / 6.0)));
+    line(fmt::format("  const {} x = ray_x + to_pupil * ray_dx, y = ray_y + to_pupil * ray_dy;", R));
+    line(fmt::format("  const {} dx = g * ray_dx, dy = g * ray_dy;", R));
+  }
 
   const std::optional<SymmetricForm> form = options.use_symmetry ? find_symmetric_form(lens) : std::nullopt;
   if (form) {

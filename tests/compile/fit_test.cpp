@@ -282,8 +282,7 @@ TEST_CASE("fit: the double Gauss at degree 7 beats its Taylor expansion three ti
     if (!trace_exact(reference.lens, r, reference.options).valid()) continue;
     ++passing;
     max_field = std::max(max_field, set.field[i]);
-    const double v[4] = {r.x, r.y, r.dx, r.dy};
-    if (!fit.domain.contains(v, 4)) {
+    if (!in_domain(fit, r)) {
       ++outside;
       UNSCOPED_INFO("outside: " << r.x << " " << r.y << " " << r.dx << " " << r.dy << " at field " << set.field[i]);
     }
@@ -308,8 +307,7 @@ TEST_CASE("fit: a spectral fit's domain holds the standard rays it passes, at ev
   for (const RayIn& r : set.rays) {
     if (!trace_exact(reference.lens, r, reference.options).valid()) continue;
     ++passing;
-    const double v[5] = {r.x, r.y, r.dx, r.dy, r.lambda_nm - c.wavelength_nm};
-    outside += !c.domain.contains(v, 5);
+    outside += !in_domain(c, r);
   }
   CAPTURE(passing, c.domain.describe(5));
   REQUIRE(passing > 100);
@@ -348,6 +346,7 @@ TEST_CASE("fit: the blob keeps a fit's domain, and the C reader tests it as Inpu
     const Lens lens = lens_file(config.lens);
     const CompiledLens c = compile(lens, 5, true, config.options);
     REQUIRE(c.domain.fitted);
+    REQUIRE(c.input.pupil_angle);  // a forward fit: the domain is in the pupil and angle variables
     const std::string bytes = write_blob(c);
     const CompiledLens back = read_blob(bytes, "lens.poly");
     CHECK(back.domain.fitted);
@@ -372,13 +371,18 @@ TEST_CASE("fit: the blob keeps a fit's domain, and the C reader tests it as Inpu
       for (int k = 0; k < 5; ++k) {
         const double mid = (c.domain.lo[k] + c.domain.hi[k]) / 2, half = (c.domain.hi[k] - c.domain.lo[k]) / 2;
         const bool corner = i < 16 && k < 4;
-        v[k] = corner ? (i >> k & 1 ? c.domain.hi[k] : c.domain.lo[k]) : mid + (i % 2 ? 0.7 : 1.6) * half * u(rng);
+        // (the corners a hair inside, as the change of variables and back rounds)
+        v[k] = corner ? (i >> k & 1 ? c.domain.hi[k] : c.domain.lo[k]) * (1 - 1e-12)
+                      : mid + (i % 2 ? 0.7 : 1.6) * half * u(rng);
         in[k] = v[k];
       }
+      // The domain is in the fit's variables (InputVariables): the ray that has them.
+      c.input.to_ray(in);
+      if (!(in[2] * in[2] + in[3] * in[3] < 1)) continue;
       // The wavelength as a ray has it; the variable is lambda - lambda0, as eval computes it.
       in[4] = c.wavelength_nm + v[4];
       v[4] = in[4] - c.wavelength_nm;
-      const bool expected = c.domain.contains(v, c.num_vars);
+      const bool expected = in_domain(c, RayIn{in[0], in[1], in[2], in[3], in[4]});
       INFO("ray " << i << ": " << v[0] << " " << v[1] << " " << v[2] << " " << v[3] << " " << v[4]);
       if (i < 16 && (i % 2 || c.num_vars == 4)) CHECK(expected);
       REQUIRE(polyopt_blob_in_domain(&blob, in) == (expected ? 1 : 0));
@@ -412,6 +416,42 @@ TEST_CASE("fit: the blob keeps a fit's domain, and the C reader tests it as Inpu
   CHECK(polyopt_blob_in_domain(&blob, far) == 1);
   CHECK(taylor.domain.contains(far, 4));
   polyopt_blob_free(&blob);
+}
+
+// --- 4b. The fit's variables -------------------------------------------------------------------
+
+TEST_CASE("fit: the pupil and angle variables invert, and fit a fisheye far better than the ray's", "[fit]") {
+  InputVariables input;
+  input.pupil_angle = true;
+  input.pupil_mm = 9.5;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> pos(-20, 20), dir(-0.7, 0.7);
+  for (int i = 0; i < 200; ++i) {
+    const double ray[4] = {pos(rng), pos(rng), i == 0 ? 1e-6 : dir(rng), i == 0 ? -2e-6 : dir(rng)};
+    double v[4] = {ray[0], ray[1], ray[2], ray[3]};
+    input.apply(v);
+    // The angle from the axis, and the crossing with the pupil plane, by their definitions.
+    const double s = std::hypot(ray[2], ray[3]), dz = std::sqrt(1 - s * s);
+    CHECK(std::hypot(v[2], v[3]) == Approx(std::asin(s)).epsilon(1e-12));
+    CHECK(v[0] == Approx(ray[0] + 9.5 * ray[2] / dz).epsilon(1e-12));
+    input.to_ray(v);
+    for (int k = 0; k < 4; ++k) CHECK(v[k] == Approx(ray[k]).epsilon(1e-12).margin(1e-12));
+  }
+
+  // The 10 mm fisheye at degree 7: the same rays, the same basis, only the variables differ.
+  const Lens lens = lens_file("fisheye.json");
+  CompileOptions o;
+  o.train_rays = 4000;
+  const CompiledLens pupil = compile(lens, 7, true, o);
+  o.fit_variables = FitVariables::ray;
+  const CompiledLens ray = compile(lens, 7, true, o);
+  CHECK(pupil.input.pupil_angle);
+  CHECK(pupil.input.pupil_mm == Approx(paraxial(lens, lens.wavelength_nm).y.entrance_pupil));
+  CHECK_FALSE(ray.input.pupil_angle);
+  const double pupil_um = standard_accuracy(lens, pupil).inner.rms_position_um;
+  const double ray_um = standard_accuracy(lens, ray).inner.rms_position_um;
+  CAPTURE(pupil_um, ray_um);
+  CHECK(pupil_um * 2 < ray_um);
 }
 
 // --- 5. Other kinds of lens -------------------------------------------------------------------

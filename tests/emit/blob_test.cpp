@@ -102,6 +102,8 @@ void require_equal(const CompiledLens& a, const CompiledLens& b) {
   CHECK(a.lambert == b.lambert);
   CHECK(a.image_distance_mm == b.image_distance_mm);
   CHECK(a.output_dir == b.output_dir);
+  CHECK(a.input.pupil_angle == b.input.pupil_angle);
+  CHECK(a.input.pupil_mm == b.input.pupil_mm);
   for (int i = 0; i < 4; ++i) CHECK(a.main[i] == b.main[i]);
   CHECK(a.modulation == b.modulation);
   REQUIRE(a.apertures.size() == b.apertures.size());
@@ -130,7 +132,7 @@ bool is_frame_message(const std::string& m) {
       "lens\\.poly: (not a polyopt blob \\(bad magic\\)"
       "|truncated: expected (at least )?[0-9]+ bytes, got [0-9]+"
       "|trailing data: expected [0-9]+ bytes, got [0-9]+"
-      "|blob format version [0-9]+ is not supported \\(this polyopt reads version 2\\)"
+      "|blob format version [0-9]+ is not supported \\(this polyopt reads version 3\\)"
       "|unsupported byte order \\(mark 0x[0-9a-f]{8}; this polyopt reads little-endian blobs\\)"
       "|length [0-9]+ is below the smallest blob \\(76 bytes\\)"
       "|checksum mismatch \\(the file is damaged\\))");
@@ -164,10 +166,18 @@ std::string reseal(std::string b) {
 
 // The reference: SparsePoly::evaluate and the blocking rules of docs/blob-format.md.
 int reference_trace(const CompiledLens& lens, const double in[5], double out[4], double* t) {
-  const double x[5] = {in[0], in[1], in[2], in[3], in[4] - lens.wavelength_nm};
+  double x[5] = {in[0], in[1], in[2], in[3], in[4] - lens.wavelength_nm};
   bool pass = true;
   for (int v = 0; v < lens.num_vars; ++v) pass = pass && std::isfinite(x[v]);
   pass = pass && x[2] * x[2] + x[3] * x[3] < 1;
+  if (pass && lens.input.pupil_angle) {  // the fit's variables, as docs/blob-format.md spells them
+    const double s = std::hypot(in[2], in[3]), dz = std::sqrt(1 - s * s);
+    const double g = s > 1e-4 ? std::asin(s) / s : 1 + s * s / 6;
+    x[0] = in[0] + lens.input.pupil_mm * in[2] / dz;
+    x[1] = in[1] + lens.input.pupil_mm * in[3] / dz;
+    x[2] = g * in[2];
+    x[3] = g * in[3];
+  }
   for (const Aperture& ap : lens.apertures) {
     if (!pass) break;
     const double px = ap.x.evaluate(x), py = ap.y.evaluate(x);
@@ -204,7 +214,7 @@ TEST_CASE("blob: the header layout of docs/blob-format.md", "[blob]") {
   const CompiledLens lens = sample_lens(5);
   const std::string b = write_blob(lens);
   CHECK(b.compare(0, 8, std::string("POLYOPT\0", 8)) == 0);
-  CHECK(get_u32(b, 8) == 2);
+  CHECK(get_u32(b, 8) == 3);
   CHECK(b.compare(12, 4, "\x04\x03\x02\x01") == 0);
   CHECK(get_u32(b, 16) == b.size());
   CHECK(get_u32(b, 20) == 0);
@@ -251,7 +261,7 @@ TEST_CASE("blob: the frame errors have the documented texts", "[blob]") {
 
   b = good;
   put_u32(b, 8, 7);
-  CHECK(error_of(b) == "lens.poly: blob format version 7 is not supported (this polyopt reads version 2)");
+  CHECK(error_of(b) == "lens.poly: blob format version 7 is not supported (this polyopt reads version 3)");
   b = good;
   put_u32(b, 12, 0x04030201);  // a big-endian writer
   CHECK(error_of(b) == "lens.poly: unsupported byte order (mark 0x04030201; this polyopt reads little-endian blobs)");
@@ -309,7 +319,11 @@ TEST_CASE("blob: content errors name the field and the value", "[blob]") {
   CHECK(patched([](std::string& b) { put_u32(b, 24, 6); }) == "lens.poly: variable count 6 is not supported (4 or 5)");
   CHECK(patched([](std::string& b) { put_u32(b, 28, 0); }) == "lens.poly: degree 0 is out of range (1 to 15)");
   CHECK(patched([](std::string& b) { put_u32(b, 28, 16); }) == "lens.poly: degree 16 is out of range (1 to 15)");
-  CHECK(patched([](std::string& b) { put_u32(b, 32, 8); }) == "lens.poly: unknown flags 0x8 (reverse 0x1, lambert 0x2, fitted 0x4)");
+  // A pupil-and-angle flag promises a distance the blob does not have.
+  CHECK(patched([](std::string& b) { put_u32(b, 32, 8); }) ==
+        "lens.poly: the content ends inside the pupil distance (at byte 221)");
+  CHECK(patched([](std::string& b) { put_u32(b, 32, 16); }) ==
+        "lens.poly: unknown flags 0x10 (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8)");
   CHECK(patched([](std::string& b) { put_u32(b, 36, 1000); }) ==
         "lens.poly: aperture count 1000 does not fit in the " + std::to_string(good.size() - 76) + " bytes of content");
   CHECK(patched([](std::string& b) { put_u32(b, 36, 2); }) == "lens.poly: the content ends inside aperture 1 (at byte " +
@@ -419,15 +433,24 @@ TEST_CASE("blob: save_blob and load_blob go through a file", "[blob]") {
 }
 
 TEST_CASE("blob: the C header reads the blob and evaluates rays as SparsePoly does", "[blob]") {
-  for (int nv : {4, 5}) {
-    INFO("num_vars " << nv);
-    const CompiledLens lens = sample_lens(nv);
+  for (int variant = 0; variant < 4; ++variant) {
+    const int nv = 4 + variant % 2;
+    const bool pupil_angle = variant >= 2;
+    INFO("num_vars " << nv << (pupil_angle ? ", pupil and angle variables" : ""));
+    CompiledLens lens = sample_lens(nv);
+    lens.input.pupil_angle = pupil_angle;
+    lens.input.pupil_mm = pupil_angle ? 7.5 : 0;
     const std::string bytes = write_blob(lens);
+    require_equal(read_blob(bytes, "lens.poly"), lens);
+    // The flag, and the distance after everything else.
+    CHECK((get_u32(bytes, 32) & POLYOPT_BLOB_FLAG_PUPIL_ANGLE) == (pupil_angle ? POLYOPT_BLOB_FLAG_PUPIL_ANGLE : 0u));
     polyopt_blob blob;
     char message[POLYOPT_BLOB_MESSAGE_SIZE];
     REQUIRE(polyopt_blob_read(bytes.data(), bytes.size(), &blob, message, sizeof message) == POLYOPT_BLOB_OK);
     CHECK(std::string(blob.name) == lens.name);
-    CHECK(blob.version == 2);
+    CHECK(blob.version == 3);
+    CHECK(blob.pupil_angle == (pupil_angle ? 1 : 0));
+    if (pupil_angle) CHECK(blob.pupil_mm == 7.5);
     CHECK(blob.num_vars == nv);
     CHECK(blob.degree == lens.degree);
     CHECK(blob.lambda0_nm == lens.wavelength_nm);
@@ -448,6 +471,7 @@ TEST_CASE("blob: the C header reads the blob and evaluates rays as SparsePoly do
       if (i == 0) in[2] = 0.9, in[3] = 0.5;  // not a ray
       if (i == 1) in[0] = NAN;
       if (i == 2) in[4] = INFINITY;          // blocked with 5 variables, ignored with 4
+      if (i == 3) in[2] = 3e-5, in[3] = -2e-5;  // near the axis: asin(s)/s by its series
       double ref[4], ref_t, out[4], t;
       const int expected = reference_trace(lens, in, ref, &ref_t);
       const int got = polyopt_blob_eval(&blob, in, out, &t);
