@@ -34,7 +34,7 @@
 #define POLYOPT_BLOB_DEF extern
 #endif
 
-#define POLYOPT_BLOB_VERSION 2u
+#define POLYOPT_BLOB_VERSION 3u
 #define POLYOPT_BLOB_BYTE_ORDER_MARK 0x01020304u
 #define POLYOPT_BLOB_HEADER_SIZE 68u   /* fixed header, before the name */
 #define POLYOPT_BLOB_CHECKSUM_SIZE 8u  /* FNV-1a 64 at the end */
@@ -42,6 +42,7 @@
 #define POLYOPT_BLOB_FLAG_REVERSE 0x1u
 #define POLYOPT_BLOB_FLAG_LAMBERT 0x2u
 #define POLYOPT_BLOB_FLAG_FITTED 0x4u   /* fitted polynomials: the domain follows the apertures */
+#define POLYOPT_BLOB_FLAG_PUPIL_ANGLE 0x8u  /* polynomials of the pupil and angle variables: z follows */
 #define POLYOPT_BLOB_APERTURE_FLAG_STOP 0x1u
 #define POLYOPT_BLOB_MESSAGE_SIZE 256  /* enough for every message */
 
@@ -95,6 +96,12 @@ typedef struct polyopt_blob {
    * lambda0]). polyopt_blob_eval still evaluates rays outside it; polyopt_blob_in_domain tells. */
   int fitted;
   double domain_lo[5], domain_hi[5];
+  /* pupil_angle = 1: the polynomials (and the domain) are functions not of the ray (x, y, dx, dy)
+   * but of x~ = x + z dx/dz, y~ = y + z dy/dz, (dx~, dy~) = (dx, dy) asin(s)/s with s = |(dx, dy)|
+   * and z = pupil_mm (docs/fitting.md); polyopt_blob_eval and polyopt_blob_in_domain change to
+   * them themselves. */
+  int pupil_angle;
+  double pupil_mm;
   void* storage;             /* the one allocation behind every array; see polyopt_blob_free */
 } polyopt_blob;
 
@@ -155,6 +162,7 @@ typedef struct polyopt_blob__reader {
   size_t pos, end;
   int num_vars, degree;
   int fitted;             /* the domain follows the apertures */
+  int pupil_angle;        /* the pupil distance follows the domain */
   int fill;
   char* message;
   size_t message_size;
@@ -353,6 +361,13 @@ static int polyopt_blob__read_content(polyopt_blob__reader* r, polyopt_blob* blo
     }
     blob->fitted = 1;
   }
+  if (r->pupil_angle) {
+    double z = 0;
+    if ((status = polyopt_blob__read_f64(r, "the pupil distance", &z)) != POLYOPT_BLOB_OK) return status;
+    if (!isfinite(z)) return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "the pupil distance %g is not finite", z);
+    blob->pupil_angle = 1;
+    blob->pupil_mm = z;
+  }
   if (r->pos != r->end)
     return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%lu unexpected bytes after the last aperture",
                               (unsigned long)(r->end - r->pos));
@@ -430,8 +445,10 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
   if (degree < 1 || degree > POLYOPT_BLOB_MAX_DEGREE)
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT, "degree %lu is out of range (1 to %d)",
                               (unsigned long)degree, POLYOPT_BLOB_MAX_DEGREE);
-  if ((flags & ~(POLYOPT_BLOB_FLAG_REVERSE | POLYOPT_BLOB_FLAG_LAMBERT | POLYOPT_BLOB_FLAG_FITTED)) != 0)
-    return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT, "unknown flags 0x%lx (reverse 0x1, lambert 0x2, fitted 0x4)",
+  if ((flags & ~(POLYOPT_BLOB_FLAG_REVERSE | POLYOPT_BLOB_FLAG_LAMBERT | POLYOPT_BLOB_FLAG_FITTED |
+                 POLYOPT_BLOB_FLAG_PUPIL_ANGLE)) != 0)
+    return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT,
+                              "unknown flags 0x%lx (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8)",
                               (unsigned long)flags);
   if (!(isfinite(lambda0) && lambda0 > 0))
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT, "lambda0 %g nm is not a positive finite wavelength",
@@ -450,6 +467,7 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
   r.num_vars = (int)num_vars;
   r.degree = (int)degree;
   r.fitted = (flags & POLYOPT_BLOB_FLAG_FITTED) != 0;
+  r.pupil_angle = (flags & POLYOPT_BLOB_FLAG_PUPIL_ANGLE) != 0;
   r.pos = POLYOPT_BLOB_HEADER_SIZE - 4; /* the name length is the last header field */
   r.end = size - POLYOPT_BLOB_CHECKSUM_SIZE;
   r.seen = (unsigned char*)calloc((size_t)1 << (4 * num_vars - 3), 1);
@@ -510,13 +528,31 @@ POLYOPT_BLOB_DEF double polyopt_blob_poly_eval(const polyopt_blob_poly* poly, in
   return sum;
 }
 
+/* The variables of the polynomials for the ray `in`, which must have dx^2 + dy^2 < 1. */
+static void polyopt_blob__variables(const polyopt_blob* blob, const double in[5], double x[5]) {
+  x[0] = in[0];
+  x[1] = in[1];
+  x[2] = in[2];
+  x[3] = in[3];
+  x[4] = blob->num_vars == 5 ? in[4] - blob->lambda0_nm : 0.0;
+  if (blob->pupil_angle) {
+    const double s2 = x[2] * x[2] + x[3] * x[3], s = sqrt(s2), to_pupil = blob->pupil_mm / sqrt(1.0 - s2);
+    const double g = s > 1e-4 ? asin(s) / s : 1.0 + s2 / 6.0;
+    x[0] += to_pupil * in[2];
+    x[1] += to_pupil * in[3];
+    x[2] *= g;
+    x[3] *= g;
+  }
+}
+
 POLYOPT_BLOB_DEF int polyopt_blob_in_domain(const polyopt_blob* blob, const double in[5]) {
+  double x[5];
   int v;
   if (!blob->fitted) return 1;
-  for (v = 0; v < blob->num_vars; ++v) {
-    const double x = v == 4 ? in[4] - blob->lambda0_nm : in[v];
-    if (!(x >= blob->domain_lo[v] && x <= blob->domain_hi[v])) return 0;
-  }
+  if (!(in[2] * in[2] + in[3] * in[3] < 1.0)) return 0;
+  polyopt_blob__variables(blob, in, x);
+  for (v = 0; v < blob->num_vars; ++v)
+    if (!(x[v] >= blob->domain_lo[v] && x[v] <= blob->domain_hi[v])) return 0;
   return 1;
 }
 
@@ -525,16 +561,11 @@ POLYOPT_BLOB_DEF int polyopt_blob_eval(const polyopt_blob* blob, const double in
   double x[5], result[4], t;
   uint32_t a;
   int i;
-  x[0] = in[0];
-  x[1] = in[1];
-  x[2] = in[2];
-  x[3] = in[3];
-  x[4] = blob->num_vars == 5 ? in[4] - blob->lambda0_nm : 0.0;
-
   /* The input ray must be a ray. */
   for (i = 0; i < blob->num_vars; ++i)
-    if (!isfinite(x[i])) goto blocked;
-  if (x[2] * x[2] + x[3] * x[3] >= 1.0) goto blocked;
+    if (!isfinite(i == 4 ? in[4] - blob->lambda0_nm : in[i])) goto blocked;
+  if (!(in[2] * in[2] + in[3] * in[3] < 1.0)) goto blocked;
+  polyopt_blob__variables(blob, in, x);
 
   /* Each aperture: the position on its surface within the radius (a NaN fails too). */
   for (a = 0; a < blob->num_apertures; ++a) {
