@@ -52,14 +52,17 @@ add_library(polyopt STATIC
   src/compile/ray_set.cpp
   src/compile/fit.cpp
   src/compile/ray_csv.cpp
+  src/compile/eval_plan.cpp
   src/compile/evaluator.cpp
   src/compile/aperture_pruning.cpp
   src/compile/symmetric_form.cpp
   src/emit/blob.cpp
-  src/emit/opencl_emitter.cpp
+  src/emit/spelling.cpp
+  src/emit/emitter.cpp
   src/device/opencl_host.cpp
   src/device/exact_device.cpp
   src/device/validate.cpp
+  src/device/c_target.cpp
   ${glass_catalog_cpp}
   ${exact_tracer_cl_cpp}
   ${blob_header_cpp}
@@ -68,7 +71,7 @@ add_library(polyopt::polyopt ALIAS polyopt)
 target_include_directories(polyopt PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src")
 target_compile_features(polyopt PUBLIC cxx_std_17)
 target_compile_definitions(polyopt PUBLIC CL_TARGET_OPENCL_VERSION=120)
-target_link_libraries(polyopt PUBLIC fmt::fmt nlohmann_json::nlohmann_json OpenCL::OpenCL
+target_link_libraries(polyopt PUBLIC fmt::fmt nlohmann_json::nlohmann_json OpenCL::OpenCL ${CMAKE_DL_LIBS}
                       PRIVATE polyopt_warnings Eigen3::Eigen)
 
 if(POLYOPT_BUILD_CLI)
@@ -112,6 +115,8 @@ if(POLYOPT_BUILD_TESTS)
     tests/compile/symmetric_form_test.cpp
     tests/emit/blob_test.cpp
     tests/emit/opencl_emitter_test.cpp
+    tests/emit/emitter_test.cpp
+    tests/device/c_target_test.cpp
     tests/device/exact_device_test.cpp
     tests/device/validate_test.cpp
     tests/lenses/corpus_test.cpp

@@ -14,6 +14,8 @@
 #include "compile/evaluator.h"
 #include "compile/prescription.h"
 #include "compile/ray_set.h"
+#include "emit/spelling.h"
+#include "device/c_target.h"
 #include "device/exact_device.h"
 #include "device/opencl_host.h"
 #include "device/validate.h"
@@ -45,6 +47,7 @@ struct BenchCommand final : Command {
   CompileFlags flags;
   int rays = 1000000, repeat = 5, max_degree = 11;
   bool as_json = false;
+  std::string targets = "opencl";
   void setup(CLI::App* app) override {
     app->add_option("LENS.json", lens_path, "Lens prescription")->required();
     flags.add(app);
@@ -52,10 +55,16 @@ struct BenchCommand final : Command {
     app->add_option("--repeat", repeat, "Repetitions; the median is reported (default 5)");
     app->add_option("--max-degree", max_degree, "Highest degree of the compile-time table (default 11)");
     app->add_option("--device", device, "OpenCL device: P:D, or part of its name (default: PoCL's CPU)");
+    app->add_option("--target", targets,
+                    "What runs the polynomials besides the CPU evaluator: opencl (the kernel on --device), c (the "
+                    "C target compiled by the system cc, one thread), both as opencl,c, or all (default opencl)");
     app->add_flag("--json", as_json, "Print JSON");
   }
   int run() override {
     using clock = std::chrono::steady_clock;
+    const std::vector<Target> chosen = parse_targets(targets, "--target");
+    const bool on_opencl = std::count(chosen.begin(), chosen.end(), Target::opencl) > 0;
+    const bool on_c = std::count(chosen.begin(), chosen.end(), Target::c) > 0;
     const Lens lens = load_lens(lens_path);
     if (rays < 1 || rays > 100000000) throw Error("--rays", fmt::format("must be between 1 and 100000000, got {}", rays));
     if (repeat < 1 || repeat > 1000) throw Error("--repeat", fmt::format("must be between 1 and 1000, got {}", repeat));
@@ -97,32 +106,35 @@ struct BenchCommand final : Command {
     const ExactReference reference = exact_reference(lens, c);
     const TraceOptions& to = reference.options;
 
-    OpenCLContext context(device);
-    auto device_rate = [&](auto&& run_once) {
-      DeviceTimings first;
-      run_once(&first);  // warm-up, includes the build
-      std::vector<double> kernel_ms, transfer_ms;
-      for (int r = 0; r < repeat; ++r) {
-        DeviceTimings t;
-        run_once(&t);
-        kernel_ms.push_back(t.kernel_ms);
-        transfer_ms.push_back(t.upload_ms + t.download_ms);
-      }
-      const double k = median(kernel_ms);
-      return json{{"rays_per_second", batch.size() / (k / 1000.0)}, {"kernel_ms", k},
-                  {"transfer_ms", median(transfer_ms)}, {"build_ms", first.build_ms}};
-    };
-    const json exact = device_rate([&](DeviceTimings* t) { trace_exact_device(context, reference.lens, batch, to, false, t); });
-    const json exact_float = device_rate([&](DeviceTimings* t) { trace_exact_device(context, reference.lens, batch, to, true, t); });
-    const json poly = device_rate([&](DeviceTimings* t) { trace_polynomial_device(context, c, batch, false, t); });
-    j["device"] = context.info().to_string();
     j["degree"] = c.degree;
     j["rays"] = batch.size();
-    j["exact_kernel_double"] = exact;
-    j["exact_kernel_float"] = exact_float;
-    j["polynomial_kernel_float"] = poly;
-    j["speedup_vs_exact_double"] = poly["rays_per_second"].get<double>() / exact["rays_per_second"].get<double>();
-    j["speedup_vs_exact_float"] = poly["rays_per_second"].get<double>() / exact_float["rays_per_second"].get<double>();
+    json exact, exact_float, poly;
+    if (on_opencl) {
+      OpenCLContext context(device);
+      auto device_rate = [&](auto&& run_once) {
+        DeviceTimings first;
+        run_once(&first);  // warm-up, includes the build
+        std::vector<double> kernel_ms, transfer_ms;
+        for (int r = 0; r < repeat; ++r) {
+          DeviceTimings t;
+          run_once(&t);
+          kernel_ms.push_back(t.kernel_ms);
+          transfer_ms.push_back(t.upload_ms + t.download_ms);
+        }
+        const double k = median(kernel_ms);
+        return json{{"rays_per_second", batch.size() / (k / 1000.0)}, {"kernel_ms", k},
+                    {"transfer_ms", median(transfer_ms)}, {"build_ms", first.build_ms}};
+      };
+      exact = device_rate([&](DeviceTimings* t) { trace_exact_device(context, reference.lens, batch, to, false, t); });
+      exact_float = device_rate([&](DeviceTimings* t) { trace_exact_device(context, reference.lens, batch, to, true, t); });
+      poly = device_rate([&](DeviceTimings* t) { trace_polynomial_device(context, c, batch, false, t); });
+      j["device"] = context.info().to_string();
+      j["exact_kernel_double"] = exact;
+      j["exact_kernel_float"] = exact_float;
+      j["polynomial_kernel_float"] = poly;
+      j["speedup_vs_exact_double"] = poly["rays_per_second"].get<double>() / exact["rays_per_second"].get<double>();
+      j["speedup_vs_exact_float"] = poly["rays_per_second"].get<double>() / exact_float["rays_per_second"].get<double>();
+    }
 
     // The library's CPU evaluation, one thread.
     const BatchEvaluator evaluator(c);
@@ -142,6 +154,29 @@ struct BenchCommand final : Command {
     j["cpu_evaluate"] = {{"rays_per_second", batch.size() / (cpu / 1000.0)}, {"ms", cpu}, {"threads", 1},
                          {"monomials", evaluator.num_monomials()}};
     j["cpu_exact_tracer"] = {{"rays_per_second", exact_cpu_rays / (exact_cpu / 1000.0)}, {"threads", 1}};
+    if (on_c) {
+      // The generated C99, float as a renderer would build it: -O3 -march=native by the system cc.
+      CTargetOptions to;
+      const auto t_build = clock::now();
+      const CTargetLibrary library(c, to);
+      const double build_ms = std::chrono::duration<double, std::milli>(clock::now() - t_build).count();
+      std::vector<float> in(5 * batch.size()), rays_out(6 * batch.size());
+      for (std::size_t i = 0; i < batch.size(); ++i) {
+        const double v[5] = {batch[i].x, batch[i].y, batch[i].dx, batch[i].dy, batch[i].lambda_nm};
+        for (int k = 0; k < 5; ++k) in[5 * i + k] = static_cast<float>(v[k]);
+      }
+      const int n = static_cast<int>(batch.size());
+      library.trace_rays_raw(in.data(), rays_out.data(), std::min(n, 10000));
+      std::vector<double> c_ms;
+      for (int r = 0; r < repeat; ++r) {
+        const double t0c = thread_cpu_ms();
+        library.trace_rays_raw(in.data(), rays_out.data(), n);
+        c_ms.push_back(thread_cpu_ms() - t0c);
+      }
+      const double ms = median(c_ms);
+      j["c_target_float"] = {{"rays_per_second", batch.size() / (ms / 1000.0)}, {"ms", ms}, {"threads", 1},
+                             {"build_ms", build_ms}, {"flags", to.flags}};
+    }
     if (as_json) {
       std::cout << j.dump(2) << "\n";
       return 0;
@@ -151,20 +186,27 @@ struct BenchCommand final : Command {
     for (const auto& row : compile_table)
       fmt::print("    degree {:>2}: {:>10.3f} ms, {:>6} terms, peak memory {:.1f} MB\n", row["degree"].get<int>(),
                  row["compile_ms"].get<double>(), row["terms"].get<std::size_t>(), row["peak_rss_mb"].get<double>());
-    fmt::print("  throughput at degree {} on {}, {} rays (median of {}; build and transfers apart):\n", c.degree,
-               j["device"].get<std::string>(), batch.size(), repeat);
+    if (on_opencl)
+      fmt::print("  throughput at degree {} on {}, {} rays (median of {}; build and transfers apart):\n", c.degree,
+                 j["device"].get<std::string>(), batch.size(), repeat);
     auto line = [](const char* what, const json& r) {
       fmt::print("    {:<28}{:>10.3g} rays/s  (kernel {:.2f} ms, transfers {:.2f} ms, build {:.0f} ms)\n", what,
                  r["rays_per_second"].get<double>(), r["kernel_ms"].get<double>(), r["transfer_ms"].get<double>(),
                  r["build_ms"].get<double>());
     };
-    line("exact tracer kernel, double", exact);
-    line("exact tracer kernel, float", exact_float);
-    line("polynomial kernel, float", poly);
-    fmt::print("    polynomial / exact: {:.2f}x (double exact), {:.2f}x (float exact)\n",
-               j["speedup_vs_exact_double"].get<double>(), j["speedup_vs_exact_float"].get<double>());
+    if (on_opencl) {
+      line("exact tracer kernel, double", exact);
+      line("exact tracer kernel, float", exact_float);
+      line("polynomial kernel, float", poly);
+      fmt::print("    polynomial / exact: {:.2f}x (double exact), {:.2f}x (float exact)\n",
+                 j["speedup_vs_exact_double"].get<double>(), j["speedup_vs_exact_float"].get<double>());
+    }
     fmt::print("  CPU, one thread (per second of its CPU time): evaluate {:.3g} rays/s, exact tracer {:.3g} rays/s\n",
                j["cpu_evaluate"]["rays_per_second"].get<double>(), j["cpu_exact_tracer"]["rays_per_second"].get<double>());
+    if (on_c)
+      fmt::print("  C target, float, {} (one thread, per second of its CPU time): {:.3g} rays/s (built in {:.0f} ms)\n",
+                 j["c_target_float"]["flags"].get<std::string>(), j["c_target_float"]["rays_per_second"].get<double>(),
+                 j["c_target_float"]["build_ms"].get<double>());
     return 0;
   }
 };

@@ -1,8 +1,11 @@
-// polyopt compile: a lens into NAME.poly and NAME.cl, with its accuracy summary.
+// polyopt compile: a lens into NAME.poly and the generated code of each --target (NAME.cl,
+// NAME.cuh, NAME.h and NAME.c), with its accuracy summary.
 #include <fmt/format.h>
 
 #include <cmath>
 #include <iostream>
+#include <utility>
+#include <vector>
 
 #include "base/error.h"
 #include "cli/command.h"
@@ -11,7 +14,7 @@
 #include "compile/compiler.h"
 #include "compile/prescription.h"
 #include "emit/blob.h"
-#include "emit/opencl_emitter.h"
+#include "emit/emitter.h"
 
 namespace polyopt::cli {
 namespace {
@@ -21,9 +24,13 @@ struct CompileCommand final : Command {
   CompileFlags flags;
   double target_um = 0;
   bool as_json = false;
+  std::string targets = "opencl";
   void setup(CLI::App* app) override {
     app->add_option("LENS.json", lens_path, "Lens prescription")->required();
-    app->add_option("-o,--output", out_dir, "Directory for NAME.poly and NAME.cl (default .)");
+    app->add_option("-o,--output", out_dir, "Directory for NAME.poly and the generated code (default .)");
+    app->add_option("--target", targets,
+                    "Generated code: opencl (NAME.cl), cuda (NAME.cuh), c (NAME.h and NAME.c), a comma-separated "
+                    "list, or all (default opencl; NAME.poly is always written)");
     flags.add(app);
     app->add_option("--target-um", target_um,
                     "Pick the cheapest system (Taylor or fit, lowest degree) whose RMS error over 0-80 % of the "
@@ -62,6 +69,7 @@ struct CompileCommand final : Command {
   }
 
   int run() override {
+    const std::vector<Target> chosen = parse_targets(targets, "--target");
     const Lens lens = load_lens(lens_path);
     Accuracy a;
     CompiledLens c;
@@ -72,11 +80,18 @@ struct CompileCommand final : Command {
       a = standard_accuracy(lens, c, 2000);
     }
     const std::string name = stem_of(lens_path);
-    const std::string blob_path = out_dir + "/" + name + ".poly", cl_path = out_dir + "/" + name + ".cl";
-    const std::string blob = write_blob(c);
-    const std::string cl = emit_opencl(c);
-    write_file_atomically(blob_path, blob);
-    write_file_atomically(cl_path, cl);
+    const std::string blob_path = out_dir + "/" + name + ".poly";
+    // Everything is generated before anything is written, so a failure leaves no file behind.
+    std::vector<std::pair<std::string, std::string>> files{{blob_path, write_blob(c)}};
+    EmitOptions eo;
+    eo.c_header_name = name + ".h";
+    for (Target t : chosen)
+      for (const EmittedFile& f : emit_target(c, t, eo)) files.emplace_back(out_dir + "/" + name + f.extension, f.text);
+    std::vector<std::string> written;
+    for (const auto& [path, text] : files) {
+      write_file_atomically(path, text);
+      written.push_back(path);
+    }
     const char* names[4] = {"x", "y", "dx", "dy"};
     const char* method = c.domain.fitted ? "fit" : "taylor";
     if (as_json) {
@@ -106,7 +121,7 @@ struct CompileCommand final : Command {
         j["domain"] = json{{"lo", lo}, {"hi", hi}};
       }
       j["accuracy"] = accuracy_json(a);
-      j["outputs"] = {blob_path, cl_path};
+      j["outputs"] = written;
       std::cout << j.dump(2) << "\n";
       return 0;
     }
@@ -129,7 +144,10 @@ struct CompileCommand final : Command {
                "(0-80 % field: RMS {:.3g} um; 80-100 %: {:.3g} um); vignetting agreement {:.2f} %\n",
                a.rays, a.both_valid, a.all.rms_position_um, a.all.p99_position_um, a.all.max_position_um,
                a.inner.rms_position_um, a.zones[2].rms_position_um, 100 * a.vignetting_agreement);
-    fmt::print("  compiled in {:.2f} ms; wrote {} and {}\n", 1000 * c.compile_seconds, blob_path, cl_path);
+    std::string list;
+    for (std::size_t k = 0; k < written.size(); ++k)
+      list += (k == 0 ? "" : k + 1 == written.size() ? " and " : ", ") + written[k];
+    fmt::print("  compiled in {:.2f} ms; wrote {}\n", 1000 * c.compile_seconds, list);
     return 0;
   }
 };

@@ -1,0 +1,62 @@
+// The evaluation plan of a compiled lens: the one definition of "evaluate a compiled lens" that
+// the CPU evaluator interprets and every emitted target (OpenCL C, CUDA, C99) spells out.
+//
+// A plan is a list of monomial slots and sums over them. Slot 0 is the constant 1, slots
+// 1..slot_vars the variables (the ray's x, y, dx, dy[, dl], or for a rotationally symmetric lens
+// its invariants rho, mu, nu[, dl], compile/symmetric_form.h), and every later slot a product
+// parent * variable of an earlier one: each monomial any polynomial needs is computed once and
+// shared. The products the aperture tests need come first, so a generated kernel can test the
+// apertures before it computes the rest. Then the aperture tests in order (|position|^2 <= r^2),
+// the four outputs and the transmittance.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "compile/compiler.h"
+
+namespace polyopt {
+
+/// A polynomial as coefficient * slot terms (its non-zero terms, in the polynomial's order).
+struct PlanSum {
+  std::vector<std::uint32_t> slot;
+  std::vector<double> coefficient;
+};
+
+struct PlanMonomial {
+  std::array<std::uint8_t, 5> exponents{};  ///< in the plan's variables
+  std::uint32_t parent = 0;                 ///< slot of the lower monomial (products only)
+  std::uint8_t var = 0;                     ///< the variable it is multiplied by, 0-based
+  bool used = false;                        ///< read by a sum or by a later product
+};
+
+struct PlanAperture {
+  int surface = 0;
+  bool stop = false;
+  double radius = 0;
+  /// The position on the surface: (a, b) = (x, y); symmetric: a (x, y) + b (dx, dy), so that
+  /// |position|^2 = a^2 rho + 2 a b nu + b^2 mu.
+  PlanSum a, b;
+};
+
+struct EvalPlan {
+  int num_vars = 4;        ///< of the ray: 4, or 5 with the wavelength
+  bool symmetric = false;  ///< in the rotationally symmetric form
+  int slot_vars = 4;       ///< the plan's variables: num_vars, or num_vars - 1 invariants
+  double lambda0 = 550;    ///< nm; the last variable of a spectral lens is lambda - lambda0
+  std::vector<PlanMonomial> monomials;
+  std::size_t aperture_products = 0;  ///< products (after the variables) computed before the tests
+  /// x, y, dx, dy, transmittance; symmetric: pa, pb, da, db, transmittance with
+  /// (x', y') = pa (x, y) + pb (dx, dy) and (dx', dy') = da (x, y) + db (dx, dy).
+  std::array<PlanSum, 5> outputs;
+  std::vector<PlanAperture> apertures;
+
+  std::size_t first_product() const { return 1 + static_cast<std::size_t>(slot_vars); }
+  std::size_t num_products() const { return monomials.size() - first_product(); }
+};
+
+/// The plan of `lens`; in the symmetric form when the lens has one and `use_symmetry`.
+EvalPlan make_eval_plan(const CompiledLens& lens, bool use_symmetry = true);
+
+}  // namespace polyopt
