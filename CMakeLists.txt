@@ -146,6 +146,40 @@ if(POLYOPT_BUILD_TESTS)
   add_test(NAME corpus_fit COMMAND polyopt_tests "[corpus][fit]")
 endif()
 
+# --- The CUDA target on a GPU (tests/cuda), built only where the CUDA toolkit is found -------
+# polyopt_cuda_check runs the generated CUDA kernel of the double Gauss against the exact tracer
+# and prints the figures validate prints; CTest counts it as skipped (exit 77) without a GPU.
+if(POLYOPT_BUILD_TESTS AND POLYOPT_BUILD_CLI)
+  include(CheckLanguage)
+  if(NOT DEFINED CMAKE_CUDA_COMPILER AND NOT DEFINED ENV{CUDACXX} AND EXISTS /usr/local/cuda/bin/nvcc)
+    set(CMAKE_CUDA_COMPILER /usr/local/cuda/bin/nvcc)  # where NVIDIA's installer puts it, off PATH
+  endif()
+  check_language(CUDA)
+  if(CMAKE_CUDA_COMPILER)
+    enable_language(CUDA)
+    find_package(CUDAToolkit REQUIRED)
+    set(cuda_check_dir "${CMAKE_CURRENT_BINARY_DIR}/cuda_check")
+    set(cuda_check_degree 9)
+    add_custom_command(
+      OUTPUT "${cuda_check_dir}/double_gauss_50mm.cuh"
+      COMMAND ${CMAKE_COMMAND} -E make_directory "${cuda_check_dir}"
+      COMMAND polyopt_cli compile "${CMAKE_CURRENT_SOURCE_DIR}/lenses/double_gauss_50mm.json"
+              --degree ${cuda_check_degree} --target cuda -o "${cuda_check_dir}"
+      DEPENDS polyopt_cli "${CMAKE_CURRENT_SOURCE_DIR}/lenses/double_gauss_50mm.json"
+      COMMENT "Generating the CUDA target of the double Gauss")
+    add_executable(polyopt_cuda_check tests/cuda/cuda_check.cpp tests/cuda/cuda_trace.cu
+                   "${cuda_check_dir}/double_gauss_50mm.cuh")
+    target_include_directories(polyopt_cuda_check PRIVATE "${cuda_check_dir}")
+    target_compile_definitions(polyopt_cuda_check PRIVATE
+      POLYOPT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" POLYOPT_CUDA_DEGREE=${cuda_check_degree}
+      POLYOPT_CUDA_HEADER="double_gauss_50mm.cuh" POLYOPT_CUDA_KERNEL=double_gauss_50_mm_f_2_trace_rays)
+    target_compile_options(polyopt_cuda_check PRIVATE "$<$<COMPILE_LANGUAGE:CUDA>:SHELL:-Werror all-warnings>")
+    target_link_libraries(polyopt_cuda_check PRIVATE polyopt::polyopt CUDA::cudart)
+    add_test(NAME cuda_check COMMAND polyopt_cuda_check)
+    set_tests_properties(cuda_check PROPERTIES SKIP_RETURN_CODE 77)
+  endif()
+endif()
+
 # --- Robustness: fuzz targets (POLYOPT_FUZZ) -------------------------------------------------
 # libFuzzer executables in tests/fuzz/, built by scripts/fuzz.sh in its own build directory
 # (build-fuzz). The library they link is instrumented for coverage and built with ASan and UBSan,
