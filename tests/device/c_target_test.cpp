@@ -81,16 +81,16 @@ TEST_CASE("c target: compiled by the system C compiler, it agrees with the CPU e
       if (double_precision) {
         // The same plan in the same arithmetic: only the order of the additions differs.
         CHECK(a.validity_differs == 0);
-        CHECK(a.max_position_mm < 1e-9);
-        CHECK(a.max_direction < 1e-12);
-        CHECK(a.max_transmittance < 1e-12);
+        CHECK(a.max_position_mm < 1e-11);
+        CHECK(a.max_direction < 1e-13);
+        CHECK(a.max_transmittance < 1e-13);
       } else {
-        // Float: 2^-24 relative on each of the sums of terms of order 10 mm; a ray within
-        // rounding of a rim may fall on either side.
-        CHECK(a.validity_differs <= a.rays / 500);
-        CHECK(a.max_position_mm < 2e-4);
-        CHECK(a.max_direction < 2e-5);
-        CHECK(a.max_transmittance < 2e-5);
+        // Float: 2^-24 relative on sums of terms of order 10 mm (measured: at most 4 nm, 6e-8 in
+        // direction, 2e-7 in transmittance); a ray within rounding of a rim may fall either side.
+        CHECK(a.validity_differs <= a.rays / 1000);
+        CHECK(a.max_position_mm < 2e-5);
+        CHECK(a.max_direction < 5e-7);
+        CHECK(a.max_transmittance < 1e-6);
       }
     }
   }
