@@ -22,4 +22,6 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:check_initialization_order=1
 # The fitted corpus (corpus_fit) runs the same code as the unit tests' fits on every lens at its
 # configured degree, minutes of Eigen at -O1 with its assertions on: the Release run covers it.
-cd build-asan && ctest --output-on-failure -E corpus_fit
+# The CUDA check (cuda_check) runs no polyopt code beyond what the unit tests do, and the CUDA
+# runtime is not ASan-clean (it wants protect_shadow_gap=0): it runs in the Release suite only.
+cd build-asan && ctest --output-on-failure -E "corpus_fit|cuda_check"

@@ -156,9 +156,9 @@ struct BenchCommand final : Command {
     j["cpu_exact_tracer"] = {{"rays_per_second", exact_cpu_rays / (exact_cpu / 1000.0)}, {"threads", 1}};
     if (on_c) {
       // The generated C99, float as a renderer would build it: -O3 -march=native by the system cc.
-      CTargetOptions to;
+      const CTargetOptions c_options;
       const auto t_build = clock::now();
-      const CTargetLibrary library(c, to);
+      const CTargetLibrary library(c, c_options);
       const double build_ms = std::chrono::duration<double, std::milli>(clock::now() - t_build).count();
       std::vector<float> in(5 * batch.size()), rays_out(6 * batch.size());
       for (std::size_t i = 0; i < batch.size(); ++i) {
@@ -175,7 +175,7 @@ struct BenchCommand final : Command {
       }
       const double ms = median(c_ms);
       j["c_target_float"] = {{"rays_per_second", batch.size() / (ms / 1000.0)}, {"ms", ms}, {"threads", 1},
-                             {"build_ms", build_ms}, {"flags", to.flags}};
+                             {"build_ms", build_ms}, {"flags", c_options.flags}};
     }
     if (as_json) {
       std::cout << j.dump(2) << "\n";

@@ -56,9 +56,15 @@ void prune_apertures(const Lens& lens, CompiledLens& compiled) {
       }
   }
   std::vector<Aperture> kept;
-  for (Aperture& a : compiled.apertures)
-    if (a.stop || first_blockers.count(a.surface)) kept.push_back(std::move(a));
+  std::vector<RadialPair> kept_form;
+  for (std::size_t i = 0; i < compiled.apertures.size(); ++i) {
+    Aperture& a = compiled.apertures[i];
+    if (!(a.stop || first_blockers.count(a.surface))) continue;
+    kept.push_back(std::move(a));
+    if (compiled.symmetric) kept_form.push_back(std::move(compiled.symmetric->apertures[i]));
+  }
   compiled.apertures = std::move(kept);
+  if (compiled.symmetric) compiled.symmetric->apertures = std::move(kept_form);
 }
 
 }  // namespace polyopt
@@ -104,7 +110,7 @@ std::size_t prune_terms(const Lens& lens, CompiledLens& compiled, double thresho
   // A rotationally symmetric lens is pruned in its symmetric form and written back, so that
   // the pruned polynomials keep the symmetry (and the fast kernels that rely on it). A term of
   // A in A (x, y) + B (dx, dy) contributes its value times |(x, y)|, a term of B times |(dx, dy)|.
-  if (auto form = find_symmetric_form(compiled)) {
+  if (std::optional<SymmetricForm> form = compiled.symmetric) {
     std::vector<std::array<double, 5>> invariants;
     std::vector<double> one, radius, slope;
     for (const RayIn& r : set.rays) {

@@ -163,6 +163,8 @@ CompiledLens compile_lens(const Lens& lens, const CompileOptions& options) {
       a.x = truncate_terms(a.x, options.aperture_degree);
       a.y = truncate_terms(a.y, options.aperture_degree);
     }
+  // The symmetric form, once (a fit made it already): pruning keeps it, everything after reads it.
+  if (!out.symmetric) out.symmetric = find_symmetric_form(out);
   if (options.prune_apertures) prune_apertures(lens, out);
   if (options.prune_um > 0) prune_terms(lens, out, options.prune_um);
   out.compile_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -12,10 +12,12 @@
 #include <array>
 #include <cstdint>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "compile/sparse_poly.h"
+#include "compile/symmetric_form.h"
 #include "optics/paraxial.h"
 #include "optics/surface.h"
 #include "optics/tracer.h"
@@ -95,6 +97,11 @@ struct CompiledLens {
   /// it was trained on (x, y, dx, dy[, lambda - lambda0]); a Taylor expansion has no box
   /// (fitted = false). Stored in the blob.
   InputDomain domain;
+  /// The rotationally symmetric form of these polynomials (compile/symmetric_form.h), for a lens
+  /// that has one: recovered once by compile_lens (a fit makes it directly) and by read_blob, kept
+  /// up to date by pruning, and read by the evaluation plan of the CPU evaluator and every
+  /// emitter. Code that edits the polynomials must reset it (or set it to the edited form).
+  std::optional<SymmetricForm> symmetric;
   ParaxialData paraxial;           ///< at lambda0 (not stored in the blob)
   double compile_seconds = 0;      ///< not stored in the blob
   FitSummary fit;                  ///< not stored in the blob

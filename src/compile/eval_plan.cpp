@@ -97,7 +97,8 @@ EvalPlan make_eval_plan(const CompiledLens& lens, bool use_symmetry) {
   EvalPlan plan;
   plan.num_vars = lens.num_vars;
   plan.lambda0 = lens.wavelength_nm;
-  const std::optional<SymmetricForm> form = use_symmetry ? find_symmetric_form(lens) : std::nullopt;
+  static const std::optional<SymmetricForm> kNone;
+  const std::optional<SymmetricForm>& form = use_symmetry ? lens.symmetric : kNone;
   plan.symmetric = form.has_value();
   plan.slot_vars = plan.symmetric ? form->num_invariants : lens.num_vars;
   const int nv = plan.slot_vars;

@@ -56,7 +56,8 @@ struct EvalPlan {
   std::size_t num_products() const { return monomials.size() - first_product(); }
 };
 
-/// The plan of `lens`; in the symmetric form when the lens has one and `use_symmetry`.
+/// The plan of `lens`; in the symmetric form when the lens has one (CompiledLens::symmetric)
+/// and `use_symmetry`.
 EvalPlan make_eval_plan(const CompiledLens& lens, bool use_symmetry = true);
 
 }  // namespace polyopt

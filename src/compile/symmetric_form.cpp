@@ -5,6 +5,7 @@
 #include <cmath>
 #include <memory>
 
+#include "compile/compiler.h"
 #include "poly/trunc_poly.h"
 
 namespace polyopt {
@@ -305,6 +306,7 @@ void expand_with(const SymmetricForm& form, CompiledLens& c) {
 void expand_symmetric_form(const SymmetricForm& form, CompiledLens& compiled) {
   if (compiled.num_vars == 5) expand_with<5>(form, compiled);
   else expand_with<4>(form, compiled);
+  compiled.symmetric = form;
 }
 
 }  // namespace polyopt

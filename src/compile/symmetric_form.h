@@ -15,9 +15,11 @@
 #include <optional>
 #include <vector>
 
-#include "compile/compiler.h"
+#include "compile/sparse_poly.h"
 
 namespace polyopt {
+
+struct CompiledLens;
 
 /// An output vector as a * (x, y) + b * (dx, dy); a and b are polynomials in the invariants
 /// (variables rho, mu, nu[, dl]).
@@ -37,10 +39,13 @@ struct SymmetricForm {
 /// the symmetric form, recovered or fitted.
 std::vector<std::array<int, 4>> invariant_exponents(int max_degree, bool spectral);
 
+/// Recovers the form from the general polynomials (a least-squares solve per polynomial).
+/// compile_lens and read_blob call it once and keep the result in CompiledLens::symmetric;
+/// everything else reads that.
 std::optional<SymmetricForm> find_symmetric_form(const CompiledLens& compiled);
 
 /// Writes `form` back into the general polynomials of `compiled` (x' = A x + B dx, ...), at
 /// its degree: the inverse of find_symmetric_form, used after editing the form (pruning).
-void expand_symmetric_form(const SymmetricForm& form, CompiledLens& compiled);
+void expand_symmetric_form(const SymmetricForm& form, CompiledLens& compiled);  // also sets compiled.symmetric
 
 }  // namespace polyopt

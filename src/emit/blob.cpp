@@ -206,6 +206,7 @@ CompiledLens read_blob(const std::string& bytes, const std::string& where) {
       lens.domain.lo[v] = blob.domain_lo[v];
       lens.domain.hi[v] = blob.domain_hi[v];
     }
+  lens.symmetric = find_symmetric_form(lens);  // not stored: recovered once on loading
   return lens;
 }
 
