@@ -52,14 +52,17 @@ add_library(polyopt STATIC
   src/compile/ray_set.cpp
   src/compile/fit.cpp
   src/compile/ray_csv.cpp
+  src/compile/eval_plan.cpp
   src/compile/evaluator.cpp
   src/compile/aperture_pruning.cpp
   src/compile/symmetric_form.cpp
   src/emit/blob.cpp
-  src/emit/opencl_emitter.cpp
+  src/emit/spelling.cpp
+  src/emit/emitter.cpp
   src/device/opencl_host.cpp
   src/device/exact_device.cpp
   src/device/validate.cpp
+  src/device/c_target.cpp
   ${glass_catalog_cpp}
   ${exact_tracer_cl_cpp}
   ${blob_header_cpp}
@@ -68,7 +71,7 @@ add_library(polyopt::polyopt ALIAS polyopt)
 target_include_directories(polyopt PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src")
 target_compile_features(polyopt PUBLIC cxx_std_17)
 target_compile_definitions(polyopt PUBLIC CL_TARGET_OPENCL_VERSION=120)
-target_link_libraries(polyopt PUBLIC fmt::fmt nlohmann_json::nlohmann_json OpenCL::OpenCL
+target_link_libraries(polyopt PUBLIC fmt::fmt nlohmann_json::nlohmann_json OpenCL::OpenCL ${CMAKE_DL_LIBS}
                       PRIVATE polyopt_warnings Eigen3::Eigen)
 
 if(POLYOPT_BUILD_CLI)
@@ -112,6 +115,8 @@ if(POLYOPT_BUILD_TESTS)
     tests/compile/symmetric_form_test.cpp
     tests/emit/blob_test.cpp
     tests/emit/opencl_emitter_test.cpp
+    tests/emit/emitter_test.cpp
+    tests/device/c_target_test.cpp
     tests/device/exact_device_test.cpp
     tests/device/validate_test.cpp
     tests/lenses/corpus_test.cpp
@@ -139,6 +144,40 @@ if(POLYOPT_BUILD_TESTS)
   add_test(NAME corpus COMMAND polyopt_tests "[corpus]~[fit]")
   # The fitted corpus: a fit of every lens at its configured degree (about a minute in Release).
   add_test(NAME corpus_fit COMMAND polyopt_tests "[corpus][fit]")
+endif()
+
+# --- The CUDA target on a GPU (tests/cuda), built only where the CUDA toolkit is found -------
+# polyopt_cuda_check runs the generated CUDA kernel of the double Gauss against the exact tracer
+# and prints the figures validate prints; CTest counts it as skipped (exit 77) without a GPU.
+if(POLYOPT_BUILD_TESTS AND POLYOPT_BUILD_CLI)
+  include(CheckLanguage)
+  if(NOT DEFINED CMAKE_CUDA_COMPILER AND NOT DEFINED ENV{CUDACXX} AND EXISTS /usr/local/cuda/bin/nvcc)
+    set(CMAKE_CUDA_COMPILER /usr/local/cuda/bin/nvcc)  # where NVIDIA's installer puts it, off PATH
+  endif()
+  check_language(CUDA)
+  if(CMAKE_CUDA_COMPILER)
+    enable_language(CUDA)
+    find_package(CUDAToolkit REQUIRED)
+    set(cuda_check_dir "${CMAKE_CURRENT_BINARY_DIR}/cuda_check")
+    set(cuda_check_degree 9)
+    add_custom_command(
+      OUTPUT "${cuda_check_dir}/double_gauss_50mm.cuh"
+      COMMAND ${CMAKE_COMMAND} -E make_directory "${cuda_check_dir}"
+      COMMAND polyopt_cli compile "${CMAKE_CURRENT_SOURCE_DIR}/lenses/double_gauss_50mm.json"
+              --degree ${cuda_check_degree} --target cuda -o "${cuda_check_dir}"
+      DEPENDS polyopt_cli "${CMAKE_CURRENT_SOURCE_DIR}/lenses/double_gauss_50mm.json"
+      COMMENT "Generating the CUDA target of the double Gauss")
+    add_executable(polyopt_cuda_check tests/cuda/cuda_check.cpp tests/cuda/cuda_trace.cu
+                   "${cuda_check_dir}/double_gauss_50mm.cuh")
+    target_include_directories(polyopt_cuda_check PRIVATE "${cuda_check_dir}")
+    target_compile_definitions(polyopt_cuda_check PRIVATE
+      POLYOPT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}" POLYOPT_CUDA_DEGREE=${cuda_check_degree}
+      POLYOPT_CUDA_HEADER="double_gauss_50mm.cuh" POLYOPT_CUDA_KERNEL=double_gauss_50_mm_f_2_trace_rays)
+    target_compile_options(polyopt_cuda_check PRIVATE "$<$<COMPILE_LANGUAGE:CUDA>:SHELL:-Werror all-warnings>")
+    target_link_libraries(polyopt_cuda_check PRIVATE polyopt::polyopt CUDA::cudart)
+    add_test(NAME cuda_check COMMAND polyopt_cuda_check)
+    set_tests_properties(cuda_check PROPERTIES SKIP_RETURN_CODE 77)
+  endif()
 endif()
 
 # --- Robustness: fuzz targets (POLYOPT_FUZZ) -------------------------------------------------

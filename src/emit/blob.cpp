@@ -212,6 +212,7 @@ CompiledLens read_blob(const std::string& bytes, const std::string& where) {
     }
   lens.input.pupil_angle = blob.pupil_angle != 0;
   lens.input.pupil_mm = blob.pupil_mm;
+  lens.symmetric = find_symmetric_form(lens);  // not stored: recovered once on loading
   return lens;
 }
 
