@@ -13,6 +13,7 @@ find_package(fmt REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenCL REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(PNG REQUIRED)
 
 # Warnings for everything we compile, as an INTERFACE target.
 add_library(polyopt_warnings INTERFACE)
@@ -55,11 +56,16 @@ add_library(polyopt STATIC
   src/compile/evaluator.cpp
   src/compile/aperture_pruning.cpp
   src/compile/symmetric_form.cpp
+  src/compile/sampling.cpp
   src/emit/blob.cpp
   src/emit/opencl_emitter.cpp
+  src/emit/sampling_emitter.cpp
   src/device/opencl_host.cpp
   src/device/exact_device.cpp
   src/device/validate.cpp
+  src/render/image.cpp
+  src/render/scene.cpp
+  src/render/renderer.cpp
   ${glass_catalog_cpp}
   ${exact_tracer_cl_cpp}
   ${blob_header_cpp}
@@ -69,7 +75,7 @@ target_include_directories(polyopt PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src")
 target_compile_features(polyopt PUBLIC cxx_std_17)
 target_compile_definitions(polyopt PUBLIC CL_TARGET_OPENCL_VERSION=120)
 target_link_libraries(polyopt PUBLIC fmt::fmt nlohmann_json::nlohmann_json OpenCL::OpenCL
-                      PRIVATE polyopt_warnings Eigen3::Eigen)
+                      PRIVATE polyopt_warnings Eigen3::Eigen PNG::PNG)
 
 if(POLYOPT_BUILD_CLI)
   find_package(CLI11 REQUIRED)
@@ -84,7 +90,9 @@ if(POLYOPT_BUILD_CLI)
     src/cli/glass_command.cpp
     src/cli/validate_command.cpp
     src/cli/bench_command.cpp
-    src/cli/devices_command.cpp)
+    src/cli/devices_command.cpp
+    src/cli/sample_command.cpp
+    src/cli/render_command.cpp)
   set_target_properties(polyopt_cli PROPERTIES OUTPUT_NAME polyopt)
   target_link_libraries(polyopt_cli PRIVATE polyopt::polyopt CLI11::CLI11 polyopt_warnings)
 
@@ -110,8 +118,10 @@ if(POLYOPT_BUILD_TESTS)
     tests/compile/fit_test.cpp
     tests/compile/ray_csv_test.cpp
     tests/compile/symmetric_form_test.cpp
+    tests/compile/sampling_test.cpp
     tests/emit/blob_test.cpp
     tests/emit/opencl_emitter_test.cpp
+    tests/emit/sampling_emitter_test.cpp
     tests/device/exact_device_test.cpp
     tests/device/validate_test.cpp
     tests/lenses/corpus_test.cpp

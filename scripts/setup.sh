@@ -3,7 +3,7 @@
 # Extra Debian packages given as arguments are installed the same way (scripts/fuzz.sh adds clang).
 set -euo pipefail
 packages=(cmake g++ make pkg-config libcli11-dev nlohmann-json3-dev libfmt-dev catch2
-          ocl-icd-opencl-dev opencl-headers pocl-opencl-icd libeigen3-dev "$@")
+          ocl-icd-opencl-dev opencl-headers pocl-opencl-icd libeigen3-dev libpng-dev "$@")
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -32,6 +32,8 @@ const Subcommand kSubcommands[] = {
     {"validate", "Check the generated kernel against the exact tracer kernel on an OpenCL device", make_validate_command},
     {"bench", "Measure compile time and ray throughput (polynomial vs exact, device and CPU)", make_bench_command},
     {"devices", "List the OpenCL devices", make_devices_command},
+    {"sample", "Aperture sampling: the ray from a sensor point through a stop point, and its weight", make_sample_command},
+    {"render", "Render a chart or bokeh scene through the lens (PNG, PFM); --compare two renders", make_render_command},
 };
 
 }  // namespace

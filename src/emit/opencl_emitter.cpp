@@ -1,4 +1,5 @@
 #include "emit/opencl_emitter.h"
+#include "emit/sampling_emitter.h"
 
 #include <fmt/format.h>
 
@@ -421,7 +422,7 @@ std::string emit_opencl(const CompiledLens& lens, const EmitOptions& options) {
     emit_symmetric_body(*form, lens, src, p, line);
     line("}");
     line("");
-    return finish_kernel(out, src, p, R, line);
+    return finish_kernel(out, src, p, R, line) + emit_sampling_opencl(lens, p, P);
   }
 
   auto emit_products = [&](bool for_apertures) {
@@ -464,7 +465,7 @@ std::string emit_opencl(const CompiledLens& lens, const EmitOptions& options) {
   line("}");
   line("");
 
-  return finish_kernel(out, src, p, R, line);
+  return finish_kernel(out, src, p, R, line) + emit_sampling_opencl(lens, p, P);
 }
 
 }  // namespace polyopt
