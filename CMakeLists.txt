@@ -124,6 +124,8 @@ if(POLYOPT_BUILD_TESTS)
     tests/emit/sampling_emitter_test.cpp
     tests/device/exact_device_test.cpp
     tests/device/validate_test.cpp
+    tests/render/image_test.cpp
+    tests/render/renderer_test.cpp
     tests/lenses/corpus_test.cpp
     tests/cli/cli_test.cpp
     tests/fuzz/regression_test.cpp

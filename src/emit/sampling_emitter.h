@@ -1,7 +1,9 @@
-// Aperture sampling in generated code (docs/sampling.md): the derivative polynomials of the ray
-// map and the stop position, a damped Newton solver and the weight, as C text for the emitted
-// OpenCL source. Kept apart from opencl_emitter.cpp, and written only with the emitted file's
-// real-type and literal macros (PU_REAL, PU_LITERAL) and plain C, so other targets can reuse it.
+// Aperture sampling in generated code (docs/sampling.md): the derivative
+// polynomials of the ray map and the stop position, a damped Newton solver and
+// the weight, as C text for the emitted OpenCL source. Kept apart from
+// opencl_emitter.cpp, and written only with the emitted file's real-type and
+// literal macros (PU_REAL, PU_LITERAL) and plain C, so other targets can reuse
+// it.
 #pragma once
 
 #include <string>
@@ -10,20 +12,29 @@
 
 namespace polyopt {
 
-/// The sampling functions for `lens`, to append after `prefix`_trace (which they call for the
-/// rim tests and the transmittance). `prefix` is the identifier prefix P, `macro` its upper-case
-/// form PU. Defines, when the lens has an aperture stop among its apertures:
+/// The sampling functions for `lens`, to append after `prefix`_trace (which
+/// they call for the rim tests and the transmittance). `prefix` is the
+/// identifier prefix P, `macro` its upper-case form PU. Defines, when the lens
+/// has an aperture stop among its apertures:
 ///
-///   int P_sample_aperture_status(const PU_REAL sensor[2], const PU_REAL stop[2], PU_REAL lambda_nm,
-///                                PU_REAL stop_scale, PU_REAL ray[4], PU_REAL* weight, int* iterations);
-///     0 converged (ray, weight set), 1 no convergence, 2 blocked by an aperture, 3 bad input;
-///   int P_sample_aperture(const PU_REAL sensor[2], const PU_REAL stop[2], PU_REAL lambda_nm,
-///                         PU_REAL ray[4], PU_REAL* weight);      1 valid, 0 not (stop wide open);
-///   __kernel void P_sample_rays(__global const PU_REAL* points, __global PU_REAL* out, int n,
+///   int P_sample_aperture_status(const PU_REAL sensor[2], const PU_REAL
+///   stop[2], PU_REAL lambda_nm,
+///                                PU_REAL stop_scale, PU_REAL ray[4], PU_REAL*
+///                                weight, int* iterations);
+///     0 converged (ray, weight set), 1 no convergence, 2 blocked by an
+///     aperture, 3 bad input;
+///   int P_sample_aperture(const PU_REAL sensor[2], const PU_REAL stop[2],
+///   PU_REAL lambda_nm,
+///                         PU_REAL ray[4], PU_REAL* weight);      1 valid, 0
+///                         not (stop wide open);
+///   __kernel void P_sample_rays(__global const PU_REAL* points, __global
+///   PU_REAL* out, int n,
 ///                               PU_REAL stop_scale);
-///     points: 5 reals (sensor x, y, stop u, v, lambda_nm), out: 7 (ray x, y, dx, dy, weight,
-///     status, iterations).
+///     points: 5 reals (sensor x, y, stop u, v, lambda_nm), out: 7 (ray x, y,
+///     dx, dy, weight, status, iterations).
 /// Without a stop it returns a comment saying so.
-std::string emit_sampling_opencl(const CompiledLens& lens, const std::string& prefix, const std::string& macro);
+std::string emit_sampling_opencl(const CompiledLens &lens,
+                                 const std::string &prefix,
+                                 const std::string &macro);
 
-}  // namespace polyopt
+} // namespace polyopt

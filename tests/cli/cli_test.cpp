@@ -352,6 +352,31 @@ std::vector<BadInput> bad_inputs() {
       {"eval without rays", {{"lens.json", singlet()}}, "eval lens.json -o out/OUT.csv", 2,
        usage_error("RAYS.csv is required")},
   };
+  // sample and render.
+  const std::string sample = "sample lens.json pts.csv -o out/OUT.csv";
+  std::vector<BadInput> more = {
+      {"sample: header", {{"lens.json", singlet()}, {"pts.csv", "x,y,dx,dy\n0,0,0,0\n"}}, sample, 1,
+       error_line("pts.csv:1: header 'x,y,dx,dy': expected x,y,u,v or x,y,u,v,lambda_nm")},
+      {"sample: stop point outside the disc", {{"lens.json", singlet()}, {"pts.csv", "x,y,u,v\n0,0,0,0\n0,0,0.9,0.9\n"}},
+       sample, 1, error_line("pts.csv:3: stop point u = 0.9, v = 0.9 is outside the unit disc (u^2 + v^2 must be <= 1)")},
+      {"sample: not a number", {{"lens.json", singlet()}, {"pts.csv", "x,y,u,v\n0,abc,0,0\n"}}, sample, 1,
+       error_line("pts.csv:2: y 'abc' is not a finite number")},
+      {"sample: --fstop faster than the lens", {{"lens.json", singlet()}, {"pts.csv", "x,y,u,v\n0,0,0,0\n"}},
+       sample + " --fstop 1", 1,
+       error_line("--fstop: f-number 1 is faster than the lens's own f/3.97: stopping down only makes it larger")},
+      {"render: unknown scene", {{"lens.json", singlet()}}, "render lens.json --scene bokey -o out/a.png", 1,
+       error_line("--scene: unknown scene 'bokey': expected chart or bokeh (did you mean 'bokeh'?)")},
+      {"render: no output", {{"lens.json", singlet()}}, "render lens.json", 1,
+       error_line("-o: give the output: -o IMAGE.png and/or --raw IMAGE.pfm")},
+      {"render: width", {{"lens.json", singlet()}}, "render lens.json --width 0 -o out/a.png", 1,
+       error_line("--width: 0 is not in 1..16384")},
+      {"render --compare: not a PFM", {{"a.pfm", "P6\n1 1\n255\nabc"}}, "render --compare a.pfm a.pfm", 1,
+       error_line("a.pfm: not a colour PFM: it starts with 'P6', expected 'PF'")},
+      {"render --compare: sizes differ", {{"a.pfm", std::string("PF\n1 1\n-1.0\n") + std::string(12, '\0')},
+                                           {"b.pfm", std::string("PF\n2 1\n-1.0\n") + std::string(24, '\0')}},
+       "render --compare a.pfm b.pfm", 1, error_line("--compare: the images differ in size: 1 x 1 and 2 x 1")},
+  };
+  rows.insert(rows.end(), more.begin(), more.end());
   return rows;
 }
 
@@ -670,6 +695,64 @@ TEST_CASE("an interrupted eval leaves neither its output nor a temporary file", 
   // Interrupted, not finished: exit 130 from the handler (or death by the signal itself).
   CHECK(((WIFEXITED(status) && WEXITSTATUS(status) == 130) || (WIFSIGNALED(status) && WTERMSIG(status) == SIGINT)));
   CHECK(dir.list("out").empty());
+}
+
+
+// --- sample and render ------------------------------------------------------------------------
+
+TEST_CASE("sample: the rays found land on the sensor points through the exact lens; --exact agrees", "[cli]") {
+  TempDir dir;
+  dir.write("lens.json", singlet());
+  dir.write("pts.csv", "x,y,u,v\n0,0,0,0\n1,-0.5,0.5,0.5\n-2,1,-0.9,0.1\n60,0,0,0\n");
+  const Run poly = polyopt(dir, "sample lens.json pts.csv --degree 9");
+  const Run exact = polyopt(dir, "sample lens.json pts.csv --exact");
+  REQUIRE(poly.status == 0);
+  REQUIRE(exact.status == 0);
+  auto rows = [](const std::string& text) {
+    std::istringstream in(text);
+    std::string line;
+    std::getline(in, line);
+    REQUIRE(line == "x,y,dx,dy,weight,valid,iterations,reason");
+    std::vector<std::vector<std::string>> out;
+    while (std::getline(in, line)) {
+      std::vector<std::string> f;
+      std::stringstream ss(line);
+      for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+      REQUIRE(f.size() == 8);
+      out.push_back(f);
+    }
+    return out;
+  };
+  const auto p = rows(poly.out), e = rows(exact.out);
+  REQUIRE(p.size() == 4);
+  REQUIRE(e.size() == 4);
+  for (int i = 0; i < 3; ++i) {
+    INFO("row " << i);
+    CHECK(p[i][5] == "1");
+    CHECK(e[i][5] == "1");
+    CHECK(p[i][7] == "converged");
+    for (int k = 0; k < 5; ++k) CHECK(std::abs(std::stod(p[i][k]) - std::stod(e[i][k])) < 1e-3 * (1 + std::abs(std::stod(e[i][k]))));
+  }
+  // Far outside the image circle: no ray, weight 0, a reason.
+  CHECK(p[3][5] == "0");
+  CHECK(p[3][4] == "0");
+  CHECK(p[3][7] != "converged");
+}
+
+TEST_CASE("render: PNG and PFM of the same picture; --compare of a render with itself", "[cli]") {
+  TempDir dir;
+  dir.write("lens.json", singlet());
+  const Run r = polyopt(dir, "render lens.json --width 24 --spp 2 -o a.png --raw a.pfm");
+  REQUIRE(r.status == 0);
+  const std::string png = read_bytes(dir / "a.png");
+  REQUIRE(png.size() > 8);
+  CHECK(png.substr(1, 3) == "PNG");
+  const Run c = polyopt(dir, "render --compare a.pfm a.pfm --max-rms 0");
+  CHECK(c.status == 0);
+  CHECK(c.out.find("rms 0 ") != std::string::npos);
+  // A different seed, a different picture: above a zero --max-rms, exit 1.
+  REQUIRE(polyopt(dir, "render lens.json --width 24 --spp 2 --seed 7 --raw b.pfm").status == 0);
+  CHECK(polyopt(dir, "render --compare a.pfm b.pfm --max-rms 0").status == 1);
 }
 
 }  // namespace
