@@ -29,7 +29,12 @@
 #include <stdint.h>
 
 #ifdef POLYOPT_BLOB_STATIC
+#if defined(__GNUC__)
+/* A user of a few of the functions is not warned about the others. */
+#define POLYOPT_BLOB_DEF static __attribute__((unused))
+#else
 #define POLYOPT_BLOB_DEF static
+#endif
 #else
 #define POLYOPT_BLOB_DEF extern
 #endif
@@ -125,6 +130,23 @@ POLYOPT_BLOB_DEF int polyopt_blob_in_domain(const polyopt_blob* blob, const doub
  * and *transmittance are NaN). lambda_nm is ignored by 4-variable blobs. */
 POLYOPT_BLOB_DEF int polyopt_blob_eval(const polyopt_blob* blob, const double in[5], double out[4],
                                        double* transmittance);
+
+/* The polynomial at x[0 .. num_vars) and its derivatives by x, y, dx, dy (grad[0..4)). */
+POLYOPT_BLOB_DEF double polyopt_blob_poly_eval_gradient(const polyopt_blob_poly* poly, int num_vars, const double* x,
+                                                        double grad[4]);
+
+/* Aperture sampling (polyopt docs/sampling.md): the ray that leaves the sensor point sensor[]
+ * (mm) and crosses the stop at stop[] (a point of the unit disc, a fraction of the stop radius
+ * times stop_scale, in (0, 1]), by damped Newton on the polynomials and their derivatives (4 x 4
+ * for a forward blob, 2 x 2 in the directions for a reverse one), from the paraxial guess.
+ * ray[] is in polyopt_blob_eval's input convention (forward: the object-side ray; reverse: the
+ * sensor ray); *weight = pi T |det d(dx, dy at the sensor)/d(u, v)|, so that uniform stop points
+ * estimate the sensor irradiance. Returns 0 when a ray was found that passes (ray, weight,
+ * iterations set), 1 when Newton does not converge, 2 when the ray found is blocked by an
+ * aperture, 3 on bad input or a blob without an aperture stop; then ray[] is NaN, weight 0. */
+POLYOPT_BLOB_DEF int polyopt_blob_sample_aperture(const polyopt_blob* blob, const double sensor[2], const double stop[2],
+                                                  double lambda_nm, double stop_scale, double ray[4], double* weight,
+                                                  int* iterations);
 
 #ifdef __cplusplus
 }
@@ -558,6 +580,204 @@ POLYOPT_BLOB_DEF int polyopt_blob_eval(const polyopt_blob* blob, const double in
 blocked:
   for (i = 0; i < 4; ++i) out[i] = (double)NAN;
   *transmittance = (double)NAN;
+  return 0;
+}
+
+POLYOPT_BLOB_DEF double polyopt_blob_poly_eval_gradient(const polyopt_blob_poly* poly, int num_vars, const double* x,
+                                                        double grad[4]) {
+  double sum = 0;
+  uint32_t t;
+  int v;
+  for (v = 0; v < 4; ++v) grad[v] = 0;
+  for (t = 0; t < poly->num_terms; ++t) {
+    const uint8_t* e = poly->exponents + (size_t)t * (size_t)num_vars;
+    double power[5] = {1, 1, 1, 1, 1}, lower[5] = {1, 1, 1, 1, 1}, m = poly->coefficients[t];
+    int k;
+    /* x^e and x^(e-1) per variable; the derivative by v is m with power[v] replaced by e lower[v]. */
+    for (v = 0; v < num_vars; ++v) {
+      for (k = 0; k < e[v]; ++k) {
+        lower[v] = power[v];
+        power[v] *= x[v];
+      }
+    }
+    {
+      double value = m;
+      for (v = 0; v < num_vars; ++v) value *= power[v];
+      sum += value;
+    }
+    for (v = 0; v < 4; ++v) {
+      double d;
+      int w;
+      if (e[v] == 0) continue;
+      d = m * e[v] * lower[v];
+      for (w = 0; w < num_vars; ++w)
+        if (w != v) d *= power[w];
+      grad[v] += d;
+    }
+  }
+  return sum;
+}
+
+/* Solves a x = b (n <= 4) in place by Gaussian elimination with partial pivoting; 0 if singular. */
+static int polyopt_blob__solve(int n, double a[4][4], double b[4], double* det) {
+  int c, r, k;
+  *det = 1;
+  for (c = 0; c < n; ++c) {
+    int best = c;
+    for (r = c + 1; r < n; ++r)
+      if (fabs(a[r][c]) > fabs(a[best][c])) best = r;
+    if (!(fabs(a[best][c]) > 0)) return 0;
+    if (best != c) {
+      double t;
+      for (k = 0; k < n; ++k) {
+        t = a[c][k];
+        a[c][k] = a[best][k];
+        a[best][k] = t;
+      }
+      t = b[c];
+      b[c] = b[best];
+      b[best] = t;
+      *det = -*det;
+    }
+    *det *= a[c][c];
+    for (r = c + 1; r < n; ++r) {
+      const double m = a[r][c] / a[c][c];
+      for (k = c; k < n; ++k) a[r][k] -= m * a[c][k];
+      b[r] -= m * b[c];
+    }
+  }
+  for (r = n - 1; r >= 0; --r) {
+    for (k = r + 1; k < n; ++k) b[r] -= a[r][k] * b[k];
+    b[r] /= a[r][r];
+  }
+  return 1;
+}
+
+/* The residual F (sensor position - target for a forward blob, stop position - target) and its
+ * Jacobian at the unknowns z, with the derivatives of the sensor direction in kd[2][4]. */
+static void polyopt_blob__sample_residual(const polyopt_blob* blob, const polyopt_blob_aperture* stop,
+                                          const double z[4], const double sensor[2], const double target[2],
+                                          double x[5], double f[4], double j[4][4], double kd[2][4]) {
+  double g[4];
+  int row = 0, v, n = blob->reverse ? 2 : 4, first = blob->reverse ? 2 : 0;
+  if (blob->reverse) {
+    x[0] = sensor[0], x[1] = sensor[1], x[2] = z[0], x[3] = z[1];
+  } else {
+    for (v = 0; v < 4; ++v) x[v] = z[v];
+    f[0] = polyopt_blob_poly_eval_gradient(&blob->main[0], blob->num_vars, x, g) - sensor[0];
+    for (v = 0; v < 4; ++v) j[0][v] = g[v];
+    f[1] = polyopt_blob_poly_eval_gradient(&blob->main[1], blob->num_vars, x, g) - sensor[1];
+    for (v = 0; v < 4; ++v) j[1][v] = g[v];
+    (void)polyopt_blob_poly_eval_gradient(&blob->main[2], blob->num_vars, x, kd[0]);
+    (void)polyopt_blob_poly_eval_gradient(&blob->main[3], blob->num_vars, x, kd[1]);
+    row = 2;
+  }
+  f[row] = polyopt_blob_poly_eval_gradient(&stop->x, blob->num_vars, x, g) - target[0];
+  for (v = 0; v < n; ++v) j[row][v] = g[v + first];
+  f[row + 1] = polyopt_blob_poly_eval_gradient(&stop->y, blob->num_vars, x, g) - target[1];
+  for (v = 0; v < n; ++v) j[row + 1][v] = g[v + first];
+}
+
+POLYOPT_BLOB_DEF int polyopt_blob_sample_aperture(const polyopt_blob* blob, const double sensor[2], const double stop[2],
+                                                  double lambda_nm, double stop_scale, double ray[4], double* weight,
+                                                  int* iterations) {
+  const polyopt_blob_aperture* ap = NULL;
+  const int n = blob->reverse ? 2 : 4, di = blob->reverse ? 0 : 2; /* di: where dx, dy are among z */
+  const double tolerance = 1e-8;                                    /* mm, on every residual */
+  double z[4] = {0, 0, 0, 0}, x[5], f[4], j[4][4], kd[2][4], target[2], radius, det, merit;
+  double traced[4], t, in[5];
+  uint32_t a;
+  int it, k, v, converged = 0;
+  for (k = 0; k < 4; ++k) ray[k] = (double)NAN;
+  *weight = 0;
+  *iterations = 0;
+  for (a = 0; a < blob->num_apertures; ++a)
+    if (blob->apertures[a].stop) ap = &blob->apertures[a];
+  if (!ap || !isfinite(sensor[0]) || !isfinite(sensor[1]) || !(lambda_nm > 0) ||
+      !(stop[0] * stop[0] + stop[1] * stop[1] <= 1) || !(stop_scale > 0 && stop_scale <= 1))
+    return 3;
+  radius = ap->radius * stop_scale;
+  target[0] = stop[0] * radius;
+  target[1] = stop[1] * radius;
+  x[4] = blob->num_vars == 5 ? lambda_nm - blob->lambda0_nm : 0.0;
+  memset(kd, 0, sizeof kd);
+  polyopt_blob__sample_residual(blob, ap, z, sensor, target, x, f, j, kd);
+  /* The paraxial guess: one full step from the axis ray solves the linear part. */
+  {
+    double step[4];
+    for (k = 0; k < n; ++k) step[k] = -f[k];
+    if (polyopt_blob__solve(n, j, step, &det) && step[di] * step[di] + step[di + 1] * step[di + 1] < 1)
+      for (k = 0; k < n; ++k) z[k] = step[k];
+  }
+  polyopt_blob__sample_residual(blob, ap, z, sensor, target, x, f, j, kd);
+  for (it = 0; it <= 30; ++it) {
+    double worst = 0, step[4], alpha = 1;
+    int accepted = 0, halving;
+    for (k = 0; k < n; ++k) {
+      if (!isfinite(f[k])) worst = (double)NAN;
+      else if (fabs(f[k]) > worst) worst = fabs(f[k]);
+    }
+    if (!isfinite(worst)) break;
+    if (worst < tolerance) {
+      converged = 1;
+      *iterations = it;
+      break;
+    }
+    if (it == 30) break;
+    for (k = 0; k < n; ++k) step[k] = -f[k];
+    if (!polyopt_blob__solve(n, j, step, &det)) break;
+    merit = 0;
+    for (k = 0; k < n; ++k) merit += f[k] * f[k];
+    /* Damped: the full step when it lowers |F|^2, else halved, never out of the directions. */
+    for (halving = 0; halving < 12 && !accepted; ++halving, alpha *= 0.5) {
+      double zt[4], ft[4], jt[4][4], kt[2][4], mt = 0;
+      for (k = 0; k < n; ++k) zt[k] = z[k] + alpha * step[k];
+      for (k = n; k < 4; ++k) zt[k] = 0;
+      if (!(zt[di] * zt[di] + zt[di + 1] * zt[di + 1] < 1)) continue;
+      memset(kt, 0, sizeof kt);
+      polyopt_blob__sample_residual(blob, ap, zt, sensor, target, x, ft, jt, kt);
+      for (k = 0; k < n; ++k) mt += ft[k] * ft[k];
+      if (isfinite(mt) && mt < (1 - 1e-4 * alpha) * merit) {
+        accepted = 1;
+        memcpy(z, zt, sizeof z);
+        memcpy(f, ft, sizeof f);
+        memcpy(j, jt, sizeof j);
+        memcpy(kd, kt, sizeof kd);
+      }
+    }
+    if (!accepted) break;
+  }
+  if (!converged) return 1;
+  polyopt_blob__sample_residual(blob, ap, z, sensor, target, x, f, j, kd);
+  /* The rims and the transmittance, as polyopt_blob_eval sees the ray. */
+  in[0] = x[0], in[1] = x[1], in[2] = x[2], in[3] = x[3], in[4] = lambda_nm;
+  if (!polyopt_blob_eval(blob, in, traced, &t)) return 2;
+  if (blob->lambert) t /= sqrt(1 - traced[2] * traced[2] - traced[3] * traced[3]);
+  if (blob->reverse) {
+    *weight = 3.14159265358979323846 * t * radius * radius / fabs(j[0][0] * j[1][1] - j[0][1] * j[1][0]);
+  } else {
+    /* d(dx, dy at the sensor)/d(u, v) = K J^-1 [0 0; 0 0; r 0; 0 r]. */
+    double cu[4] = {0, 0, 0, 0}, cv[4] = {0, 0, 0, 0}, jc[4][4], m[2][2];
+    cu[2] = radius;
+    cv[3] = radius;
+    memcpy(jc, j, sizeof jc);
+    if (!polyopt_blob__solve(4, jc, cu, &det)) return 1;
+    memcpy(jc, j, sizeof jc);
+    if (!polyopt_blob__solve(4, jc, cv, &det)) return 1;
+    for (k = 0; k < 2; ++k) {
+      m[k][0] = m[k][1] = 0;
+      for (v = 0; v < 4; ++v) {
+        m[k][0] += kd[k][v] * cu[v];
+        m[k][1] += kd[k][v] * cv[v];
+      }
+    }
+    *weight = 3.14159265358979323846 * t * fabs(m[0][0] * m[1][1] - m[0][1] * m[1][0]);
+  }
+  if (!isfinite(*weight)) {
+    *weight = 0;
+    return 1;
+  }
+  for (k = 0; k < 4; ++k) ray[k] = in[k];
   return 0;
 }
 

@@ -13,6 +13,8 @@
 #include <vector>
 
 #include "base/error.h"
+#include "compile/prescription.h"
+#include "compile/sampling.h"
 
 // The renderers' reader, compiled into this test (static, so it cannot clash with the library's).
 #define POLYOPT_BLOB_IMPLEMENTATION
@@ -541,6 +543,50 @@ TEST_CASE("blob: the C eval blocks an output direction outside the unit circle",
   CHECK(polyopt_blob_eval(&blob, outside, out, &t) == 0);
   CHECK(std::isnan(out[2]));
   polyopt_blob_free(&blob);
+}
+
+TEST_CASE("blob: the C header's sample_aperture agrees with the library's", "[blob][sampling]") {
+  const Lens lens = load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/double_gauss_50mm.json");
+  for (bool reverse : {false, true}) {
+    CompileOptions o;
+    o.degree = 5;
+    o.reverse = reverse;
+    const CompiledLens c = compile_lens(lens, o);
+    const ApertureSampler sampler(c);
+    const std::string bytes = write_blob(c);
+    polyopt_blob blob;
+    REQUIRE(polyopt_blob_read(bytes.data(), bytes.size(), &blob, nullptr, 0) == POLYOPT_BLOB_OK);
+    int valid = 0;
+    for (double sx : {0.0, 9.0, -16.0})
+      for (double sy : {0.0, 6.0, -10.5})
+        for (double u : {-0.95, -0.3, 0.0, 0.6})
+          for (double v : {-0.5, 0.0, 0.7}) {
+            if (u * u + v * v > 1) continue;
+            for (double scale : {1.0, 0.5}) {
+              const double sensor[2] = {sx, sy}, uv[2] = {u, v};
+              const ApertureSample s = sampler.sample(sensor, uv, c.wavelength_nm, scale);
+              double ray[4], weight;
+              int iterations;
+              const int status =
+                  polyopt_blob_sample_aperture(&blob, sensor, uv, c.wavelength_nm, scale, ray, &weight, &iterations);
+              INFO("reverse " << reverse << " sensor " << sx << " " << sy << " stop " << u << " " << v << " scale "
+                              << scale << ": library " << describe(s.status, s.surface) << ", C status " << status);
+              REQUIRE((status == 0) == s.valid);
+              if (!s.valid) continue;
+              ++valid;
+              for (int k = 0; k < 4; ++k) CHECK(std::abs(ray[k] - s.ray[k]) < 1e-9 * (1 + std::abs(s.ray[k])));
+              CHECK(std::abs(weight / s.weight - 1) < 1e-7);
+            }
+          }
+    CHECK(valid > 100);
+    const double sensor[2] = {0, 0}, outside[2] = {1, 1};
+    double ray[4], weight;
+    int iterations;
+    CHECK(polyopt_blob_sample_aperture(&blob, sensor, outside, 550, 1, ray, &weight, &iterations) == 3);
+    CHECK(std::isnan(ray[0]));
+    CHECK(weight == 0);
+    polyopt_blob_free(&blob);
+  }
 }
 
 }  // namespace polyopt
