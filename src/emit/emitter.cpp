@@ -1,4 +1,5 @@
 #include "emit/emitter.h"
+#include "emit/sampling_emitter.h"
 
 #include <fmt/format.h>
 
@@ -343,7 +344,8 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.line("");
       g.trace_function();
       g.batch_function();
-      return {{".cl", g.out}};
+      // Aperture sampling (docs/sampling.md); OpenCL only so far: docs/targets.md has the hook.
+      return {{".cl", g.out + emit_sampling_opencl(lens, prefix, g.P)}};
     case Target::cuda:
       g.line("#pragma once");
       g.line("#include <math.h>");
