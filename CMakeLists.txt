@@ -60,6 +60,17 @@ add_library(polyopt STATIC
   src/device/opencl_host.cpp
   src/device/exact_device.cpp
   src/device/validate.cpp
+  src/plot/svg.cpp
+  src/plot/axes.cpp
+  src/plot/field_rays.cpp
+  src/plot/plots.cpp
+  src/plot/layout_plot.cpp
+  src/plot/spots_plot.cpp
+  src/plot/fans_plot.cpp
+  src/plot/distortion_plot.cpp
+  src/plot/vignetting_plot.cpp
+  src/plot/error_plot.cpp
+  src/plot/report.cpp
   ${glass_catalog_cpp}
   ${exact_tracer_cl_cpp}
   ${blob_header_cpp}
@@ -84,7 +95,9 @@ if(POLYOPT_BUILD_CLI)
     src/cli/glass_command.cpp
     src/cli/validate_command.cpp
     src/cli/bench_command.cpp
-    src/cli/devices_command.cpp)
+    src/cli/devices_command.cpp
+    src/cli/plot_command.cpp
+    src/cli/report_command.cpp)
   set_target_properties(polyopt_cli PROPERTIES OUTPUT_NAME polyopt)
   target_link_libraries(polyopt_cli PRIVATE polyopt::polyopt CLI11::CLI11 polyopt_warnings)
 
@@ -116,9 +129,12 @@ if(POLYOPT_BUILD_TESTS)
     tests/device/validate_test.cpp
     tests/lenses/corpus_test.cpp
     tests/cli/cli_test.cpp
+    tests/plot/plot_test.cpp
     tests/fuzz/regression_test.cpp
   )
-  target_link_libraries(polyopt_tests PRIVATE polyopt::polyopt Catch2::Catch2 polyopt_warnings)
+  # The plot tests read the PNGs that rsvg-convert and Chromium render.
+  find_package(PNG REQUIRED)
+  target_link_libraries(polyopt_tests PRIVATE polyopt::polyopt Catch2::Catch2 PNG::PNG polyopt_warnings)
   target_compile_definitions(polyopt_tests PRIVATE
     POLYOPT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   if(POLYOPT_BUILD_CLI)

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Installs what polyopt needs to build and test on Debian 12, only when something is missing.
-# Extra Debian packages given as arguments are installed the same way (scripts/fuzz.sh adds clang).
+# libpng-dev, librsvg2-bin and chromium are for the plot tests (PNG checks, SVG rendering, the HTML
+# report in headless Chromium). Extra Debian packages given as arguments are installed the same way (scripts/fuzz.sh adds clang).
 set -euo pipefail
 packages=(cmake g++ make pkg-config libcli11-dev nlohmann-json3-dev libfmt-dev catch2
-          ocl-icd-opencl-dev opencl-headers pocl-opencl-icd libeigen3-dev "$@")
+          ocl-icd-opencl-dev opencl-headers pocl-opencl-icd libeigen3-dev
+          libpng-dev librsvg2-bin chromium "$@")
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -32,6 +32,8 @@ const Subcommand kSubcommands[] = {
     {"validate", "Check the generated kernel against the exact tracer kernel on an OpenCL device", make_validate_command},
     {"bench", "Measure compile time and ray throughput (polynomial vs exact, device and CPU)", make_bench_command},
     {"devices", "List the OpenCL devices", make_devices_command},
+    {"plot", "Draw a lens as SVG: layout, spots, fans, distortion, vignetting, error", make_plot_command},
+    {"report", "Write one self-contained HTML page judging a compiled lens", make_report_command},
 };
 
 }  // namespace

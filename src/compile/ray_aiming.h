@@ -26,6 +26,14 @@ class StopTracer {
   double stop_radius_ = 0;
 };
 
+/// The direction cosines (dx, dy) of the parallel beam (object at infinity) whose real chief ray,
+/// aimed at the stop centre, lands on the image point (hx, hy), `image_distance_mm` after the
+/// last vertex: the paraxial angle atan(-h / efl) per section, corrected by the secant method on
+/// the traced image height. `entrance_pupil_mm` (first vertex to the paraxial entrance pupil)
+/// seeds the aiming. Returns false when no such direction is found (dx^2 + dy^2 >= 1).
+bool field_direction(const Lens& lens, const StopTracer& stop, double efl_x, double efl_y, double entrance_pupil_mm,
+                     double hx, double hy, double lambda_nm, double image_distance_mm, double& dx, double& dy);
+
 /// Solves for the aiming variables (u, v) that bring the ray make(u, v) to the stop point
 /// (sx, sy), by Newton's method with a finite-difference Jacobian and damped steps, starting from
 /// (u, v). Returns false when it does not converge to 1e-9 mm.

@@ -79,54 +79,10 @@ RaySet standard_rays(const Lens& original, const RaySetOptions& options) {
         oy = field.hy;
         make = [=](double a, double b) { return RayIn{ox, oy, a, b, lambda}; };
       } else if (original.object_at_infinity) {
-        // Find the field angle whose real chief ray lands at the image point: start from the
-        // paraxial angle, then correct by the secant method on the traced image height.
-        const double tx = std::isfinite(efl_x) && efl_x != 0 ? -field.hx / efl_x : 0;
-        const double ty = std::isfinite(efl_y) && efl_y != 0 ? -field.hy / efl_y : 0;
-        double ax = std::atan(tx), ay = std::atan(ty);
-        auto direction = [](double angle_x, double angle_y, double& dx, double& dy) {
-          const double vx = std::tan(angle_x), vy = std::tan(angle_y), n = std::sqrt(1 + vx * vx + vy * vy);
-          dx = vx / n;
-          dy = vy / n;
-        };
-        auto chief_image = [&](double angle_x, double angle_y, double& hx, double& hy) {
-          double dx, dy;
-          direction(angle_x, angle_y, dx, dy);
-          auto mk = [=](double a, double b) { return RayIn{a, b, dx, dy, lambda}; };
-          double a = -ep * dx, b = -ep * dy;
-          if (!aim(stop, mk, 0, 0, a, b)) return false;
-          TraceOptions o;
-          o.check_rims = false;
-          o.image_distance_mm = image_distance;
-          const TraceResult t = trace_exact(lens, mk(a, b), o);
-          if (!t.valid()) return false;
-          hx = t.x;
-          hy = t.y;
-          return true;
-        };
-        if (field.fraction > 0) {
-          for (int it = 0; it < 20; ++it) {
-            double hx, hy;
-            if (!chief_image(ax, ay, hx, hy)) {
-              ax *= 0.9;
-              ay *= 0.9;
-              continue;
-            }
-            const double ex = hx - field.hx, ey = hy - field.hy;
-            if (std::hypot(ex, ey) < 1e-6) break;
-            // Local slope of image height against angle, per section.
-            double hx2, hy2;
-            const double h = 1e-5;
-            if (!chief_image(ax + (field.hx != 0 ? h : 0), ay + (field.hy != 0 ? h : 0), hx2, hy2)) break;
-            if (field.hx != 0 && hx2 != hx) ax -= std::clamp(ex * h / (hx2 - hx), -0.2, 0.2);
-            if (field.hy != 0 && hy2 != hy) ay -= std::clamp(ey * h / (hy2 - hy), -0.2, 0.2);
-            ax = std::clamp(ax, -1.55, 1.55);
-            ay = std::clamp(ay, -1.55, 1.55);
-          }
-        }
+        // The field angle whose real chief ray lands at the image point.
         double dx, dy;
-        direction(ax, ay, dx, dy);
-        if (!(dx * dx + dy * dy < 1)) continue;
+        if (!field_direction(lens, stop, efl_x, efl_y, ep, field.hx, field.hy, lambda, image_distance, dx, dy))
+          continue;
         u = -ep * dx;
         v = -ep * dy;
         make = [=](double a, double b) { return RayIn{a, b, dx, dy, lambda}; };
