@@ -12,8 +12,8 @@
 
 namespace polyopt::plot {
 namespace {
-constexpr int kFieldCells = 21;
-constexpr int kPupilCells = 21;
+constexpr int kFieldCells = 17;
+constexpr int kPupilCells = 17;
 
 enum class Cell { error, both_blocked, disagree, not_aimed };
 struct Sample {

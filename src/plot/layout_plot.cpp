@@ -13,7 +13,7 @@ namespace polyopt::plot {
 namespace {
 
 constexpr double kFields[3] = {0.0, 0.7, 1.0};
-constexpr int kFanRays = 9;
+constexpr int kFanRays = 7;
 
 /// Sag of surface `s` at height t of the section `axis`, the flat annulus beyond its rim when
 /// the element's edge is wider (how a lens drawing closes an element whose faces differ in size).
@@ -92,21 +92,31 @@ Plot draw_layout(const PlotInput& in) {
              fmt::format("{}-z section{}", axis_name, axes.size() > 1 ? (axis == 1 ? " (y: vertical)" : " (x: horizontal)") : ""));
     ax.line(ax.x_range().lo, 0, ax.x_range().hi, 0, {"#999", "none", 0.8, 1, "8 3 2 3"});
 
-    // Glass between the faces of each element, then the faces themselves.
-    const int samples = 48;
+    // Glass between the faces of each element, then the faces themselves. A face that is flat in
+    // this section (a plane, or a cylinder seen across its axis) needs only its two ends.
+    auto samples_of = [axis](const Surface& s) {
+      const bool flat = s.radius == 0 && !s.is_aspheric();
+      const bool across = (s.profile == Profile::cylindrical_x && axis == 1) || (s.profile == Profile::cylindrical_y && axis == 0);
+      return flat || across ? 1 : 20;
+    };
     for (std::size_t i = 0; i + 1 < lens.surfaces.size(); ++i) {
       const Surface &a = lens.surfaces[i], &b = lens.surfaces[i + 1];
       if (a.material.is_air() || a.reflect) continue;
       const double h = std::max(a.semi_diameter, b.semi_diameter);
       std::vector<svg::Point> outline;
-      for (int j = 0; j <= samples; ++j) {
-        const double t = -h + 2 * h * j / samples;
-        outline.push_back(ax.at(g.vertex_z[i] + section_sag(a, axis, t), t));
-      }
-      for (int j = samples; j >= 0; --j) {
-        const double t = -h + 2 * h * j / samples;
-        outline.push_back(ax.at(g.vertex_z[i + 1] + section_sag(b, axis, t), t));
-      }
+      // The faces, plus the points where each meets its flat annulus out to the element's edge.
+      auto face_heights = [h, &samples_of](const Surface& s) {
+        std::vector<double> t;
+        const int n = samples_of(s);
+        if (s.semi_diameter < h) t.push_back(-h);
+        for (int j = 0; j <= n; ++j) t.push_back(-s.semi_diameter + 2 * s.semi_diameter * j / n);
+        if (s.semi_diameter < h) t.push_back(h);
+        return t;
+      };
+      for (double t : face_heights(a)) outline.push_back(ax.at(g.vertex_z[i] + section_sag(a, axis, t), t));
+      const auto back = face_heights(b);
+      for (auto it = back.rbegin(); it != back.rend(); ++it)
+        outline.push_back(ax.at(g.vertex_z[i + 1] + section_sag(b, axis, *it), *it));
       doc.polygon(outline, {"none", "#bcd7ee", 1, 0.85});
     }
     json surfaces = json::array();
@@ -118,6 +128,7 @@ Plot draw_layout(const PlotInput& in) {
         for (double sign : {-1.0, 1.0}) ax.line(z0, sign * s.semi_diameter, z0, sign * outer, {"#111", "none", 3});
       } else {
         std::vector<std::array<double, 2>> face;
+        const int samples = samples_of(s);
         for (int j = 0; j <= samples; ++j) {
           const double t = -s.semi_diameter + 2 * s.semi_diameter * j / samples;
           face.push_back({z0 + section_sag(s, axis, t), t});

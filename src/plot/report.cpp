@@ -63,7 +63,7 @@ std::string paraxial_table(const ParaxialData& p) {
 std::string compile_table(const CompiledLens& c) {
   std::size_t main_terms = 0;
   for (const auto& p : c.main) main_terms += p.num_terms();
-  std::string t = "<table>\n";
+  std::string t = "<table class=\"facts\">\n";
   t += row({"method", c.domain.fitted ? "least-squares fit to exactly traced rays" : "Taylor expansion about the axis"});
   t += row({"degree", std::to_string(c.degree)});
   t += row({"variables", c.num_vars == 5 ? "x, y, dx, dy, &lambda; &minus; &lambda;0" : "x, y, dx, dy"});
@@ -115,6 +115,7 @@ std::string html_report(const ReportInput& in) {
        "figure { margin: 1em 0; } figure svg { max-width: 100%; height: auto; }\n"
        "figcaption { font-size: 0.9em; color: #555; }\n"
        ".source { font-size: 0.85em; color: #555; }\n"
+       "table.facts td { text-align: left; }\n"
        "</style>\n</head>\n<body>\n";
   h += "<h1>" + name + "</h1>\n";
   if (!lens.source.empty()) h += "<p class=\"source\">" + svg::escape(lens.source) + "</p>\n";

@@ -8,8 +8,9 @@ namespace polyopt::svg {
 namespace {
 
 std::string style_attributes(const Style& s) {
-  std::string a = fmt::format(R"( stroke="{}" fill="{}")", s.stroke, s.fill);
-  if (s.stroke != "none") a += fmt::format(R"( stroke-width="{:.2f}")", s.width);
+  // No stroke is SVG's default; no fill is not (black is), so it is always written.
+  std::string a = fmt::format(R"( fill="{}")", s.fill);
+  if (s.stroke != "none") a += fmt::format(R"( stroke="{}" stroke-width="{:.2f}")", s.stroke, s.width);
   if (s.opacity != 1.0) a += fmt::format(R"( opacity="{:.3f}")", s.opacity);
   if (!s.dash.empty()) a += fmt::format(R"( stroke-dasharray="{}")", s.dash);
   return a;

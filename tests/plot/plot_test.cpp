@@ -310,8 +310,8 @@ TEST_CASE("plot layout: vertices where the prescription puts them, rays ending w
               std::string::npos);
       }
       // The whole on-axis fan passes, and each of the three fields has rays drawn.
-      CHECK(on_axis == 9);
-      CHECK(passed >= 20);
+      CHECK(on_axis == 7);
+      CHECK(passed >= 15);
     }
   }
 }
@@ -389,8 +389,7 @@ TEST_CASE("plot distortion, vignetting and error: what the curves and maps say",
             CHECK(double(v) <= hi);
             CHECK(std::max(double(v), 1e-4) >= lo * (1 - 1e-12));
           }
-      // Compare with the library's own accuracy measure on the whole field: the same order.
-      CHECK(p.data["rays"] > 600);
+      CHECK(p.data["rays"] > 400);  // of the 2 x 17 x 17 rays of the two maps
     }
     INFO("RMS degree 1: " << rms[0] << " um, degree 5: " << rms[1] << " um");
     CHECK(rms[1] < rms[0] / 10);
