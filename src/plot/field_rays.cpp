@@ -30,12 +30,18 @@ FieldBeam::FieldBeam(const Lens& lens, double hx, double hy, double lambda, doub
       const double n = std::sqrt(1 + tx * tx + ty * ty);
       dx = tx / n;
       dy = ty / n;
-    } else if (!field_direction(lens, *stop_, para.x.efl, para.y.efl, ep, hx, hy, lambda, image_distance, dx, dy)) {
+    } else if (!field_direction(lens, *stop_, para.x.efl, para.y.efl, ep, hx, hy, lambda, image_distance, dx, dy) &&
+               !(hy == 0 && field_direction(lens, *stop_, para.x.efl, para.y.efl, para.x.entrance_pupil, hx, hy, lambda,
+                                            image_distance, dx, dy))) {
+      // (The second try seeds the aiming at the x section's pupil: an anamorphic attachment can
+      // put the two sections' entrance pupils far apart.)
       return;
     }
     make_ = [=](double a, double b) { return RayIn{a, b, dx, dy, lambda}; };
-    chief_u_ = std::isfinite(ep) ? -ep * dx : 0;
-    chief_v_ = std::isfinite(ep) ? -ep * dy : 0;
+    const double ep_x = std::isfinite(para.x.entrance_pupil) ? para.x.entrance_pupil : 0;
+    const double ep_y = std::isfinite(ep) ? ep : 0;
+    chief_u_ = -ep_x * dx;
+    chief_v_ = -ep_y * dy;
   } else {
     // A finite object: the object point conjugate (paraxially) to the image point.
     const double s = lens.object_distance_mm, mx = para.x.magnification, my = para.y.magnification;

@@ -176,7 +176,7 @@ Plot draw_layout(const PlotInput& in) {
     }
     // Legend: the field points' image heights.
     for (int f = 0; f < 3; ++f) {
-      const svg::Point at{left + 10 + 210.0 * f, top + panel_h[k] + 50};
+      const svg::Point at{left + 10 + 290.0 * f, top + panel_h[k] + 50};
       doc.line(at, {at[0] + 22, at[1]}, {field_colour(f), "none", 2.5});
       doc.text({at[0] + 28, at[1] + 4},
                fmt::format("{:.0f} % field ({:.2f} mm){}", 100 * kFields[f], kFields[f] * field,

@@ -1,7 +1,7 @@
 // polyopt plot --kind vignetting: relative illumination against field, exact and polynomial.
 //
-// For each field point, a square grid of rays over the first vertex plane (wider than the beam
-// the lens can accept) is traced; the flux that reaches the image plane is the sum over passing
+// For each field point, a square grid of rays over the first vertex plane (covering the beam
+// that fills the stop) is traced; the flux that reaches the image plane is the sum over passing
 // rays of their Fresnel transmittance, times the beam's projected area per unit of that plane
 // (cos theta for a parallel beam; cos^3 theta / s^2 for a point at distance s). Divided by the
 // flux on axis. The image-side area term (cos theta and distortion of the image element) is not
@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 
 #include "compile/evaluator.h"
 #include "compile/prescription.h"
@@ -33,19 +34,32 @@ Flux field_flux(const PlotInput& in, const BatchEvaluator& poly, double h) {
   const FieldBeam beam(lens, 0, h, in.wavelengths_nm.front(), image_distance_of(in));
   RayIn chief;
   if (!beam.ray(0, 0, chief)) return flux;
-  // The grid: centred where the chief ray crosses the first vertex plane, wide enough for the
-  // first surface's rim (seen along the tilted beam) and its sag.
-  const Surface& first = lens.surfaces.front();
-  const double sag = std::abs(surface_sag(first, 0.0, first.semi_diameter * (1 - 1e-9)));
-  const double tilt = std::hypot(chief.dx, chief.dy) / std::sqrt(std::max(1e-12, 1 - chief.dx * chief.dx - chief.dy * chief.dy));
-  const double half = 1.1 * first.semi_diameter + (std::isfinite(sag) ? sag : 0) * std::min(tilt, 20.0);
+  // The grid covers the beam that fills the stop: the box around where rays aimed at the stop's
+  // rim cross the first vertex plane, 10 % wider (no ray outside it can pass the stop). Without
+  // a stop, or when the rim rays cannot be aimed, the first surface's rim seen along the beam.
+  double x_lo = chief.x, x_hi = chief.x, y_lo = chief.y, y_hi = chief.y;
+  bool rim_aimed = true;
+  for (int k = 0; k < 16 && rim_aimed; ++k) {
+    RayIn r;
+    rim_aimed = beam.ray(std::cos(2 * M_PI * k / 16), std::sin(2 * M_PI * k / 16), r);
+    x_lo = std::min(x_lo, r.x), x_hi = std::max(x_hi, r.x), y_lo = std::min(y_lo, r.y), y_hi = std::max(y_hi, r.y);
+  }
+  if (!rim_aimed) {
+    const Surface& first = lens.surfaces.front();
+    const double sag = std::abs(surface_sag(first, 0.0, first.semi_diameter * (1 - 1e-9)));
+    const double tilt = std::hypot(chief.dx, chief.dy) / std::sqrt(std::max(1e-12, 1 - chief.dx * chief.dx - chief.dy * chief.dy));
+    const double reach = 1.1 * first.semi_diameter + (std::isfinite(sag) ? sag : 0) * std::min(tilt, 20.0);
+    x_lo = chief.x - reach, x_hi = chief.x + reach, y_lo = chief.y - reach, y_hi = chief.y + reach;
+  }
+  const double cx = (x_lo + x_hi) / 2, cy = (y_lo + y_hi) / 2;
+  const double half = 0.55 * std::max({x_hi - x_lo, y_hi - y_lo, 1e-6});
   std::vector<RayIn> rays;
   std::vector<double> weights;
   for (int i = 0; i < kGrid; ++i)
     for (int j = 0; j < kGrid; ++j) {
       RayIn r = chief;
-      r.x = chief.x + half * (-1 + 2.0 * i / (kGrid - 1));
-      r.y = chief.y + half * (-1 + 2.0 * j / (kGrid - 1));
+      r.x = cx + half * (-1 + 2.0 * i / (kGrid - 1));
+      r.y = cy + half * (-1 + 2.0 * j / (kGrid - 1));
       double cos_theta = std::sqrt(std::max(0.0, 1 - r.dx * r.dx - r.dy * r.dy));
       double weight = cos_theta;
       if (!lens.object_at_infinity) {
