@@ -24,7 +24,9 @@ struct PlotCommand final : Command {
   std::string lens_path, kind, output;
   CompileFlags flags;
   bool as_json = false;
+  CLI::App* app_ = nullptr;
   void setup(CLI::App* app) override {
+    app_ = app;
     app->add_option("LENS.json", lens_path, "Lens prescription")->required();
     app->add_option("--kind", kind, "What to draw: " + kind_list())->required();
     app->add_option("-o,--output", output, "The SVG file to write")->required();
@@ -35,6 +37,11 @@ struct PlotCommand final : Command {
   }
   int run() override {
     const plot::PlotKind& k = plot::find_plot_kind(kind);
+    // A flag that changes nothing is reported, so that a user never believes it did.
+    if (!k.needs_polynomial)
+      for (const char* flag : {"--degree", "--fit", "--max-terms", "--train-rays", "--seed", "--spectral"})
+        if (app_->count(flag) > 0)
+          throw Error(flag, fmt::format("--kind {} draws the exact tracer only; {} has no effect on it", k.name, flag));
     if (std::filesystem::path(output).extension() != ".svg")
       throw Error("-o", fmt::format("the output of polyopt plot is an SVG file (NAME.svg), got '{}'", output));
     const Lens lens = load_lens(lens_path);

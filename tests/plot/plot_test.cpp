@@ -448,6 +448,8 @@ TEST_CASE("polyopt plot and report: bad options get clear errors and write nothi
        "polyopt: error: -o: the output of polyopt plot is an SVG file (NAME.svg), got 'a.png'\n"},
       {"plot " + lens + " --kind error --degree 16 -o a.svg", "--degree"},
       {"plot missing.json --kind layout -o a.svg", "missing.json"},
+      {"plot " + lens + " --kind layout --degree 7 -o a.svg",
+       "polyopt: error: --degree: --kind layout draws the exact tracer only; --degree has no effect on it\n"},
       {"report " + lens + " -o a.txt",
        "polyopt: error: -o: the output of polyopt report is an HTML file (NAME.html), got 'a.txt'\n"},
       {"report " + lens + " -o a.html --rays 0", "polyopt: error: --rays: must be between 1 and 10000000, got 0\n"},
