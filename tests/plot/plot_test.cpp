@@ -245,8 +245,15 @@ TEST_CASE("axes: drawing is clipped to the panel and equal aspect keeps the scal
 }
 
 TEST_CASE("plot: every kind of several corpus lenses renders inside its canvas and is not blank", "[plot]") {
-  for (const char* name : kLenses) {
-    const Lens lens = load_lens(source_path(std::string("lenses/") + name + ".json"));
+  std::vector<std::string> names(std::begin(kLenses), std::end(kLenses));
+  names.push_back("singlet at 400 mm");  // a finite object: the beams start from an object point
+  for (const std::string& name : names) {
+    Lens lens = load_lens(source_path("lenses/" + name.substr(0, name.find(' ')) + ".json"));
+    if (name.find(' ') != std::string::npos) {
+      lens.object_at_infinity = false;
+      lens.object_distance_mm = 400;
+      lens.surfaces.back().thickness *= 1.15;  // near the focus for 400 mm
+    }
     CompileOptions o;
     o.degree = 3;
     const CompiledLens compiled = compile_lens(lens, o);
