@@ -515,3 +515,19 @@ TEST_CASE("polyopt report: a self-contained page that headless Chromium shows wi
   CHECK(static_cast<double>(shot.inked()) / (shot.width * shot.height) > 0.01);
 }
 #endif
+
+TEST_CASE("plot pictures: every corpus lens has its layout in docs/images, linked from lenses/README.md", "[plot]") {
+  const std::string readme = read_bytes(source_path("lenses/README.md"));
+  std::size_t lenses = 0;
+  for (const auto& entry : fs::directory_iterator(source_path("lenses"))) {
+    const std::string name = entry.path().stem().string();
+    if (entry.path().extension() != ".json" || name == "regression") continue;
+    ++lenses;
+    INFO(name << ": run bash scripts/plots.sh and link the picture");
+    const std::string picture = "docs/images/layout_" + name + ".svg";
+    CHECK(fs::exists(source_path(picture)));
+    CHECK(readme.find("(../" + picture + ")") != std::string::npos);
+    if (fs::exists(source_path(picture))) CHECK(xml_problem(read_bytes(source_path(picture))) == "");
+  }
+  CHECK(lenses >= 17);
+}
