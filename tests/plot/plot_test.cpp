@@ -163,7 +163,8 @@ std::size_t check_inside_canvas(const std::string& svg) {
 
 /// Renders the SVG with rsvg-convert and checks the PNG: the canvas's size, and ink on it.
 void check_renders(const std::string& svg, const std::string& where) {
-  REQUIRE(have_program("rsvg-convert"));  // Debian librsvg2-bin, installed by scripts/setup.sh
+  INFO("rsvg-convert renders the SVG: Debian librsvg2-bin, installed by scripts/setup.sh");
+  REQUIRE(have_program("rsvg-convert"));
   TempDir dir;
   write_bytes(dir / "plot.svg", svg);
   INFO(where);
