@@ -108,12 +108,7 @@ CompiledLens compile_with(const Lens& traced, const CompileOptions& options, dou
 
 }  // namespace
 
-CompiledLens compile_lens(const Lens& lens, const CompileOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
-  if (options.degree < 1 || options.degree > kMaxDegree)
-    throw Error("--degree", fmt::format("must be between 1 and {}, got {}", kMaxDegree, options.degree));
-  if (!options.fit) check_compile_cost(estimate_compile_cost(lens, options), machine_memory_bytes());
-  const double lambda0 = std::isnan(options.wavelength_nm) ? lens.wavelength_nm : options.wavelength_nm;
+void check_wavelength(const Lens& lens, double lambda0) {
   if (!(lambda0 >= 200 && lambda0 <= 20000))
     throw Error("--wavelength", fmt::format("must be between 200 and 20000 nm, got {}", lambda0));
   for (std::size_t i = 0; i < lens.surfaces.size(); ++i) {
@@ -122,6 +117,15 @@ CompiledLens compile_lens(const Lens& lens, const CompileOptions& options) {
       throw Error("--wavelength", fmt::format("{} nm is outside the range of glass {} on surface {} ({:g} to {:g} nm)",
                                               lambda0, m.name(), i, m.min_lambda_nm(), m.max_lambda_nm()));
   }
+}
+
+CompiledLens compile_lens(const Lens& lens, const CompileOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  if (options.degree < 1 || options.degree > kMaxDegree)
+    throw Error("--degree", fmt::format("must be between 1 and {}, got {}", kMaxDegree, options.degree));
+  if (!options.fit) check_compile_cost(estimate_compile_cost(lens, options), machine_memory_bytes());
+  const double lambda0 = std::isnan(options.wavelength_nm) ? lens.wavelength_nm : options.wavelength_nm;
+  check_wavelength(lens, lambda0);
   const ParaxialData para = paraxial(lens, lambda0);
   double image_distance = image_distance_of(lens, NAN);
   if (options.focus_auto) {

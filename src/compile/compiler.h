@@ -131,6 +131,10 @@ double machine_memory_bytes();
 /// "--degree 15 with 5 variables needs about X GiB, more than the Y GiB this machine has".
 void check_compile_cost(const CompileCost& cost, double memory_bytes);
 
+/// Throws Error("--wavelength", ...) unless `lambda0_nm` is within 200..20000 nm and the range of
+/// every glass of `lens`.
+void check_wavelength(const Lens& lens, double lambda0_nm);
+
 /// Compiles `lens`. Throws Error on impossible options (degree out of range, reverse with mirrors)
 /// and on compiles the machine's memory cannot hold (check_compile_cost).
 CompiledLens compile_lens(const Lens& lens, const CompileOptions& options = {});

@@ -20,6 +20,7 @@ PlotInput make_input(const Lens& lens, const CompiledLens* compiled, double lamb
     in.exact.options.image_distance_mm = lens.surfaces.back().thickness;
   }
   if (std::isnan(lambda0)) lambda0 = lens.wavelength_nm;
+  check_wavelength(lens, lambda0);
   in.wavelengths_nm = {lambda0};
   if (spectral) {
     // The F and C lines on either side of lambda0 (the lines chromatic aberration is quoted at).

@@ -49,7 +49,8 @@ double image_space_na(const PlotInput& input, double lambda_nm);
 inline json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 /// The input for `lens` with `compiled` (may be null): wavelengths lambda0, or with `spectral`
-/// the F and C lines about it (486.13, lambda0, 656.27 nm).
+/// the F and C lines about it (486.13, lambda0, 656.27 nm). Throws Error on a wavelength outside
+/// the glasses' range (check_wavelength).
 PlotInput make_input(const Lens& lens, const CompiledLens* compiled, double lambda0_nm, bool spectral);
 
 struct PlotKind {

@@ -456,6 +456,8 @@ TEST_CASE("polyopt plot and report: bad options get clear errors and write nothi
        "polyopt: error: -o: the output of polyopt plot is an SVG file (NAME.svg), got 'a.png'\n"},
       {"plot " + lens + " --kind error --degree 16 -o a.svg", "--degree"},
       {"plot missing.json --kind layout -o a.svg", "missing.json"},
+      {"plot " + lens + " --kind layout --wavelength -5 -o a.svg",
+       "polyopt: error: --wavelength: must be between 200 and 20000 nm, got -5\n"},
       {"plot " + lens + " --kind layout --degree 7 -o a.svg",
        "polyopt: error: --degree: --kind layout draws the exact tracer only; --degree has no effect on it\n"},
       {"report " + lens + " -o a.txt",
