@@ -27,5 +27,7 @@ std::unique_ptr<Command> make_bench_command();
 std::unique_ptr<Command> make_devices_command();
 std::unique_ptr<Command> make_sample_command();
 std::unique_ptr<Command> make_render_command();
+std::unique_ptr<Command> make_plot_command();
+std::unique_ptr<Command> make_report_command();
 
 }  // namespace polyopt::cli

@@ -34,6 +34,8 @@ const Subcommand kSubcommands[] = {
     {"devices", "List the OpenCL devices", make_devices_command},
     {"sample", "Aperture sampling: the ray from a sensor point through a stop point, and its weight", make_sample_command},
     {"render", "Render a chart or bokeh scene through the lens (PNG, PFM); --compare two renders", make_render_command},
+    {"plot", "Draw a lens as SVG: layout, spots, fans, distortion, vignetting, error", make_plot_command},
+    {"report", "Write one self-contained HTML page judging a compiled lens", make_report_command},
 };
 
 }  // namespace
