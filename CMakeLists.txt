@@ -47,6 +47,11 @@ add_library(polyopt STATIC
   src/optics/elements.cpp
   src/optics/paraxial.cpp
   src/compile/prescription.cpp
+  src/compile/import/lens_import.cpp
+  src/compile/import/lens_draft.cpp
+  src/compile/import/zemax.cpp
+  src/compile/import/codev.cpp
+  src/compile/import/pbrt.cpp
   src/compile/compiler.cpp
   src/compile/ray_aiming.cpp
   src/compile/ray_set.cpp
@@ -84,7 +89,8 @@ if(POLYOPT_BUILD_CLI)
     src/cli/glass_command.cpp
     src/cli/validate_command.cpp
     src/cli/bench_command.cpp
-    src/cli/devices_command.cpp)
+    src/cli/devices_command.cpp
+    src/cli/import_command.cpp)
   set_target_properties(polyopt_cli PROPERTIES OUTPUT_NAME polyopt)
   target_link_libraries(polyopt_cli PRIVATE polyopt::polyopt CLI11::CLI11 polyopt_warnings)
 

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 #include <unistd.h>
 
@@ -93,5 +94,15 @@ std::string read_file(const std::string& path) {
   if (in.bad()) throw Error(path, "read failed");
   return text.str();
 }
+
+std::string read_input(const std::string& path) {
+  if (path != "-") return read_file(path);
+  std::ostringstream text;
+  text << std::cin.rdbuf();
+  if (std::cin.bad()) throw Error("<stdin>", "read failed");
+  return text.str();
+}
+
+std::string input_name(const std::string& path) { return path == "-" ? "<stdin>" : path; }
 
 }  // namespace polyopt

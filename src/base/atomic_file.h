@@ -12,6 +12,12 @@ void write_file_atomically(const std::string& path, const std::string& bytes);
 /// Reads a whole file; throws Error naming the path when it cannot be read.
 std::string read_file(const std::string& path);
 
+/// read_file, except that "-" reads standard input (the Unix convention for an input file).
+std::string read_input(const std::string& path);
+
+/// How `path` is named in messages: "<stdin>" for "-".
+std::string input_name(const std::string& path);
+
 }  // namespace polyopt
 
 #include <fstream>

@@ -25,5 +25,6 @@ std::unique_ptr<Command> make_glass_command();
 std::unique_ptr<Command> make_validate_command();
 std::unique_ptr<Command> make_bench_command();
 std::unique_ptr<Command> make_devices_command();
+std::unique_ptr<Command> make_import_command();
 
 }  // namespace polyopt::cli

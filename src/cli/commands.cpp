@@ -25,6 +25,7 @@ struct Subcommand {
 };
 const Subcommand kSubcommands[] = {
     {"compile", "Compile a lens into NAME.poly and NAME.cl", make_compile_command},
+    {"import", "Convert a Zemax .zmx, Code V .seq or pbrt .dat lens file into LENS.json", make_import_command},
     {"focus", "Paraxial data: focal lengths, image distance, magnification, pupil", make_focus_command},
     {"eval", "Trace rays from a CSV file through the polynomials or the exact tracer", make_eval_command},
     {"print", "Print the equations and their statistics", make_print_command},

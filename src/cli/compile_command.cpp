@@ -88,7 +88,8 @@ struct CompileCommand final : Command {
       json j{{"lens", lens.name}, {"method", method}, {"degree", c.degree}, {"variables", c.num_vars},
              {"wavelength_nm", c.wavelength_nm}, {"reverse", c.reverse},
              {"image_distance_mm", c.image_distance_mm}, {"terms", terms}, {"apertures", c.apertures.size()},
-             {"paraxial", paraxial_json(c.paraxial)}, {"compile_ms", 1000 * c.compile_seconds}};
+             {"paraxial", paraxial_json(c.paraxial)}, {"stop_surface", aperture_stop(lens)},
+             {"compile_ms", 1000 * c.compile_seconds}};
       // The training error (on the rays fitted to) and the test error (on the standard rays,
       // which a fit never sees), kept apart: only the second says how good the system is.
       j["train_rms_um"] = finite_or_null(c.fit.train_rms_um);

@@ -35,8 +35,8 @@ struct EvalCommand final : Command {
   CompileFlags flags;
   void setup(CLI::App* app) override {
     app->add_option("LENS", input, "LENS.json (compiled on the fly) or NAME.poly")->required();
-    app->add_option("RAYS.csv", rays_path, "Rays: header x,y,dx,dy[,lambda_nm]")->required();
-    app->add_option("-o,--output", out_path, "Output CSV (default: standard output)");
+    app->add_option("RAYS.csv", rays_path, "Rays: header x,y,dx,dy[,lambda_nm]; - = standard input")->required();
+    app->add_option("-o,--output", out_path, "Output CSV (default or -: standard output)");
     app->add_flag("--exact", exact, "Use the exact tracer instead of the polynomials");
     flags.add(app, false);
   }
@@ -44,7 +44,8 @@ struct EvalCommand final : Command {
     Lens lens;
     CompiledLens compiled;
     double lambda0 = 550;
-    if (looks_like_blob(input)) {
+    if (input == "-" && rays_path == "-") throw Error("eval", "LENS and RAYS.csv cannot both be standard input (-)");
+    if (input != "-" && looks_like_blob(input)) {
       if (exact) throw Error(input, "--exact needs the prescription (LENS.json), not a compiled blob");
       compiled = load_blob(input);
       lambda0 = compiled.wavelength_nm;
@@ -55,13 +56,19 @@ struct EvalCommand final : Command {
     }
     std::unique_ptr<BatchEvaluator> evaluator;
     if (!exact) evaluator = std::make_unique<BatchEvaluator>(compiled);
-    std::ifstream file(rays_path);
-    if (!file) throw Error(rays_path, std::string("cannot open: ") + std::strerror(errno));
-    RayCsvReader reader(file, rays_path, lambda0);
+    // "-": the rays come from standard input.
+    std::ifstream file;
+    std::istream* rays_in = &std::cin;
+    if (rays_path != "-") {
+      file.open(rays_path);
+      if (!file) throw Error(rays_path, std::string("cannot open: ") + std::strerror(errno));
+      rays_in = &file;
+    }
+    RayCsvReader reader(*rays_in, input_name(rays_path), lambda0);
     std::signal(SIGINT, on_interrupt);
     std::signal(SIGTERM, on_interrupt);
     std::unique_ptr<AtomicOutput> output;
-    if (!out_path.empty()) output = std::make_unique<AtomicOutput>(out_path);
+    if (!out_path.empty() && out_path != "-") output = std::make_unique<AtomicOutput>(out_path);
     std::ostream& out = output ? output->stream() : std::cout;
     write_result_header(out);
     // Rays go through in blocks: memory stays bounded whatever the file's size, and the
@@ -88,11 +95,11 @@ struct EvalCommand final : Command {
     std::size_t rays = 0, outside = 0;
     while (reader.next(ray)) {
       if (reader.has_wavelength() && !(ray.lambda_nm >= lambda_min && ray.lambda_nm <= lambda_max))
-        throw Error(rays_path + ":" + std::to_string(reader.line()),
+        throw Error(input_name(rays_path) + ":" + std::to_string(reader.line()),
                     fmt::format("lambda_nm {} is outside the range where the lens's glasses are defined ({:g} to {:g} nm)",
                                 ray.lambda_nm, lambda_min, lambda_max));
       if (!exact && compiled.num_vars == 4 && reader.has_wavelength() && ray.lambda_nm != compiled.wavelength_nm)
-        throw Error(rays_path + ":" + std::to_string(reader.line()),
+        throw Error(input_name(rays_path) + ":" + std::to_string(reader.line()),
                     fmt::format("rays at {} nm, but the polynomials are for {} nm only (compile with --spectral)",
                                 ray.lambda_nm, compiled.wavelength_nm));
       const double v[5] = {ray.x, ray.y, ray.dx, ray.dy, ray.lambda_nm - compiled.wavelength_nm};

@@ -47,6 +47,7 @@ struct FocusCommand final : Command {
       j["lens"] = lens.name;
       j["wavelength_nm"] = lambda;
       j["object_distance_mm"] = lens.object_at_infinity ? json("infinity") : json(lens.object_distance_mm);
+      j["stop_surface"] = aperture_stop(lens);
       std::cout << j.dump(2) << "\n";
       return 0;
     }
@@ -63,6 +64,9 @@ struct FocusCommand final : Command {
     row("entrance pupil position (mm)", p.x.entrance_pupil, p.y.entrance_pupil);
     row("entrance pupil semi-diameter (mm)", p.x.entrance_pupil_semi_diameter, p.y.entrance_pupil_semi_diameter);
     row("f-number", p.x.f_number, p.y.f_number);
+    const std::size_t stop = aperture_stop(lens);
+    fmt::print("aperture stop: surface {}{}\n", stop,
+               lens.surfaces[stop].stop ? "" : " (the rim that limits the axial beam; no surface is marked stop)");
     return 0;
   }
 };

@@ -56,7 +56,9 @@ struct ValidateCommand final : Command {
     const ValidationReport r = validate_lens(lens, vo, context);
     const Accuracy& a = r.accuracy;
     if (as_json) {
-      std::cout << validation_json(r).dump(2) << "\n";
+      json j = validation_json(r);
+      j["stop_surface"] = aperture_stop(lens);
+      std::cout << j.dump(2) << "\n";
     } else {
       fmt::print("{}: {} of degree {}, {} variables, {} kernel on {}\n", r.lens,
                  r.fitted ? "fit" : "Taylor expansion", r.degree, r.num_vars, r.double_precision ? "double" : "float",

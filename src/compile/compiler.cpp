@@ -13,6 +13,7 @@
 #include "compile/aperture_pruning.h"
 #include "compile/fit.h"
 #include "optics/lens_trace.h"
+#include "optics/paraxial.h"
 
 namespace polyopt {
 
@@ -57,6 +58,8 @@ Lens reversed_lens(const Lens& lens, double image_distance_mm) {
     r.surfaces.push_back(s);
   }
   r.object_at_infinity = true;
+  // The stop found by the rim rule stays the same rim (the reversed beam is the same beam).
+  if (n > 0) r.limiting_rim = static_cast<int>(n - aperture_stop(lens));
   return r;
 }
 
@@ -80,11 +83,12 @@ CompiledLens compile_with(const Lens& traced, const CompileOptions& options, dou
     return cache.emplace(&m, n).first->second;
   };
   CompiledLens out;
+  const std::size_t stop_index = aperture_stop(traced);
   auto record = [&](std::size_t i, const Poly& hit_x, const Poly& hit_y) {
     if (i >= first_aperture) {
       Aperture a;
       a.surface = static_cast<int>(i - first_aperture);
-      a.stop = traced.surfaces[i].stop;
+      a.stop = i == stop_index;
       a.radius = traced.surfaces[i].semi_diameter;
       a.x = SparsePoly::from(hit_x);
       a.y = SparsePoly::from(hit_y);

@@ -552,10 +552,11 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
   std::vector<std::vector<std::size_t>> aperture_rows;
   std::vector<std::size_t> reaching(rays.size());
   for (std::size_t i = 0; i < rays.size(); ++i) reaching[i] = i;
+  const std::size_t stop_index = aperture_stop(traced);
   for (std::size_t i = first_aperture; i < traced.surfaces.size(); ++i) {
     Aperture a;
     a.surface = static_cast<int>(i - first_aperture);
-    a.stop = traced.surfaces[i].stop;
+    a.stop = i == stop_index;
     a.radius = traced.surfaces[i].semi_diameter;
     out.apertures.push_back(std::move(a));
     std::vector<std::size_t> rows, next;

@@ -10,6 +10,8 @@
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "base/suggest.h"
+#include "compile/import/lens_import.h"
+#include "optics/paraxial.h"
 #include "optics/ray_transfer.h"
 
 namespace polyopt {
@@ -343,12 +345,20 @@ Lens parse_lens(const std::string& text, const std::string& where) {
                   fmt::format("{} nm is outside the range of glass {} on surface {} ({:g} to {:g} nm)",
                               number_text(lens.wavelength_nm), m.name(), i, m.min_lambda_nm(), m.max_lambda_nm()));
   }
-  if (std::none_of(lens.surfaces.begin(), lens.surfaces.end(), [](const Surface& s) { return s.stop; }))
-    f.fail("/surfaces", "no aperture stop: mark one surface (a plane in air) with \"stop\": true");
   check_lens_geometry(lens, where);
+  // Without a marked stop, the rim that limits the axial beam is the stop, as in lens-design
+  // programs.
+  if (std::none_of(lens.surfaces.begin(), lens.surfaces.end(), [](const Surface& s) { return s.stop; }))
+    lens.limiting_rim = static_cast<int>(find_aperture_stop(lens, lens.wavelength_nm));
   return lens;
 }
 
-Lens load_lens(const std::string& path) { return parse_lens(read_file(path), path); }
+Lens load_lens(const std::string& path, const std::string& format) {
+  const std::string bytes = read_input(path);
+  const std::string where = input_name(path);
+  const LensFormat f = lens_format_of(path, format, bytes);
+  if (f == LensFormat::json) return parse_lens(bytes, where);
+  return parse_lens(import_lens(bytes, where, f).prescription.dump(), where);
+}
 
 }  // namespace polyopt

@@ -12,8 +12,10 @@ namespace polyopt {
 
 /// Parses a prescription from `text`; `where` names it in error messages (usually the path).
 Lens parse_lens(const std::string& text, const std::string& where);
-/// Reads and parses the prescription file at `path`.
-Lens load_lens(const std::string& path);
+/// Reads and parses the lens file at `path` ("-" = standard input): a JSON prescription, or a
+/// Zemax .zmx, Code V .seq or pbrt .dat file imported on the way (compile/import/lens_import.h),
+/// by `format` ("json", "zmx", "seq", "pbrt") or, when empty, by the extension.
+Lens load_lens(const std::string& path, const std::string& format = "");
 /// Checks the geometry of a lens built in code (the loader calls this too); `where` prefixes
 /// the messages. Throws Error naming the surface.
 void check_lens_geometry(const Lens& lens, const std::string& where);

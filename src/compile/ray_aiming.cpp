@@ -1,16 +1,17 @@
 #include "compile/ray_aiming.h"
 
+#include "optics/paraxial.h"
+
 namespace polyopt {
 
 StopTracer::StopTracer(const Lens& lens) : to_stop_(lens) {
-  for (std::size_t i = 0; i < lens.surfaces.size(); ++i)
-    if (lens.surfaces[i].stop) {
-      to_stop_.surfaces.resize(i + 1);
-      has_stop_ = true;
-      stop_radius_ = lens.surfaces[i].semi_diameter;
-      break;
-    }
-  if (!has_stop_ && !lens.surfaces.empty()) stop_radius_ = lens.surfaces.front().semi_diameter;
+  if (lens.surfaces.empty()) return;
+  // A stop found by the rim rule may be curved: the ray is aimed at its vertex plane, which the
+  // tracer reaches by a propagation of 0 after the surface.
+  const std::size_t i = aperture_stop(lens);
+  to_stop_.surfaces.resize(i + 1);
+  has_stop_ = true;
+  stop_radius_ = lens.surfaces[i].semi_diameter;
 }
 
 std::array<double, 2> StopTracer::operator()(const RayIn& ray) const {

@@ -19,6 +19,36 @@ void transfer_matrices(const Lens& lens, std::size_t count, double lambda_nm, Tr
   my = {c(ray.y, 1), c(ray.y, 3), c(ray.dy, 1), c(ray.dy, 3)};
 }
 
+std::size_t find_aperture_stop(const Lens& lens, double lambda_nm) {
+  // The axial marginal ray: parallel to the axis at unit height for an object at infinity, else
+  // through the axial object point with unit slope (x = s u on the first vertex plane).
+  std::size_t best = 0;
+  double best_ratio = INFINITY;
+  for (std::size_t i = 0; i < lens.surfaces.size(); ++i) {
+    TransferMatrix mx, my;
+    transfer_matrices(lens, i + 1, lambda_nm, mx, my);
+    const double s = lens.object_distance_mm;
+    const double hx = lens.object_at_infinity ? mx.A : mx.A * s + mx.B;
+    const double hy = lens.object_at_infinity ? my.A : my.A * s + my.B;
+    const double h = std::max(std::abs(hx), std::abs(hy));
+    if (!(h > 0)) continue;
+    const double ratio = lens.surfaces[i].semi_diameter / h;
+    if (ratio < best_ratio) {
+      best_ratio = ratio;
+      best = i;
+    }
+  }
+  return best;
+}
+
+std::size_t aperture_stop(const Lens& lens) {
+  for (std::size_t i = 0; i < lens.surfaces.size(); ++i)
+    if (lens.surfaces[i].stop) return i;
+  if (lens.limiting_rim >= 0 && static_cast<std::size_t>(lens.limiting_rim) < lens.surfaces.size())
+    return static_cast<std::size_t>(lens.limiting_rim);
+  return find_aperture_stop(lens, lens.wavelength_nm);
+}
+
 namespace {
 
 SectionData section(const TransferMatrix& m, const TransferMatrix& stop, double stop_semi_diameter, const Lens& lens,
@@ -60,9 +90,7 @@ ParaxialData paraxial(const Lens& lens, double lambda_nm) {
     if (s.reflect) dir = -dir;
   TransferMatrix sx, sy;
   double stop_sd = NAN;
-  std::size_t stop_index = lens.surfaces.size();
-  for (std::size_t i = 0; i < lens.surfaces.size(); ++i)
-    if (lens.surfaces[i].stop) stop_index = i;
+  const std::size_t stop_index = lens.surfaces.empty() ? 0 : aperture_stop(lens);
   if (stop_index < lens.surfaces.size()) {
     transfer_matrices(lens, stop_index + 1, lambda_nm, sx, sy);
     stop_sd = lens.surfaces[stop_index].semi_diameter;

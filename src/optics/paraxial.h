@@ -67,6 +67,16 @@ struct ParaxialData {
 /// lens.object_at_infinity).
 ParaxialData paraxial(const Lens& lens, double lambda_nm);
 
+/// The rim that limits the axial beam from the object, as lens-design programs find the aperture
+/// stop of a lens without a marked one: the surface with the smallest ratio of its semi-diameter
+/// to the height of the paraxial marginal ray there (both sections; object at the lens's
+/// distance), at `lambda_nm`. Surfaces marked `stop` are ignored.
+std::size_t find_aperture_stop(const Lens& lens, double lambda_nm);
+
+/// The aperture stop of `lens`: the surface marked `stop`, else lens.limiting_rim, else
+/// find_aperture_stop at the lens's wavelength.
+std::size_t aperture_stop(const Lens& lens);
+
 /// Transfer matrices of the x and y sections of surfaces [0, count), ending at the vertex plane
 /// of surface count - 1 (after it refracts).
 void transfer_matrices(const Lens& lens, std::size_t count, double lambda_nm, TransferMatrix& x, TransferMatrix& y);

@@ -45,6 +45,10 @@ struct Lens {
   double sensor_width_mm = 36.0;
   double sensor_height_mm = 24.0;
   std::vector<Surface> surfaces;
+  /// The aperture stop of a lens with no surface marked `stop`: the rim that limits the axial
+  /// beam (optics/paraxial.h, find_aperture_stop), found once when the lens is loaded; -1 = not
+  /// determined yet (aperture_stop() then finds it).
+  int limiting_rim = -1;
 
   /// The medium before surface `i` (air before the first).
   const OpticalMaterial& medium_before(std::size_t i) const {

@@ -224,8 +224,6 @@ std::vector<BadInput> bad_inputs() {
        error_line("lens.json: /surfaces/0: missing required key 'semi_diameter'")},
       {"empty surface list", {{"lens.json", lens_json("")}}, compile, 1,
        error_line("lens.json: /surfaces: a lens needs at least one surface")},
-      {"no stop", {{"lens.json", lens_json(kFront + ", " + kBack)}}, compile, 1,
-       error_line("lens.json: /surfaces: no aperture stop: mark one surface (a plane in air) with \"stop\": true")},
       // Values.
       {"zero semi-diameter", {{"lens.json", singlet(R"({"radius": 25.75, "thickness": 5.34, "material": "N-BK7", "semi_diameter": 0})")}},
        compile, 1, error_line("lens.json: /surfaces/1/semi_diameter: must be > 0, got 0 mm")},

@@ -201,8 +201,6 @@ TEST_CASE("parse_lens errors name the file, the pointer and the value", "[prescr
        "must be a distance in mm or \"infinity\", got null"},
       {lens_json(kStop, R"("object_distance_mm": 0, )"), "lens.json: /object_distance_mm", "must be > 0, got 0 mm"},
       {lens_json(""), "lens.json: /surfaces", "a lens needs at least one surface"},
-      {lens_json(kFront + ", " + kBack), "lens.json: /surfaces",
-       "no aperture stop: mark one surface (a plane in air) with \"stop\": true"},
       {lens_json(R"({"stop": true, "thickness": 5, "semi_diameter": 0})"), "lens.json: /surfaces/0/semi_diameter",
        "must be > 0, got 0 mm"},
       {lens_json(R"({"stop": true, "thickness": 5, "semi_diameter": "6"})"), "lens.json: /surfaces/0/semi_diameter",

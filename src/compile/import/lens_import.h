@@ -1,0 +1,40 @@
+// Lens files of other programs, imported into polyopt's prescription (lenses/README.md): Zemax
+// sequential .zmx, Code V sequence .seq and pbrt lens tables .dat. Each importer reads the
+// records that have a meaning in polyopt's model, refuses those that would change the optics in
+// a way it cannot represent (tilts, decentres, coordinate breaks, gratings, ...) with the file,
+// the line and what the record is, and skips, and lists, the rest (merit functions, tolerances,
+// display settings).
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+namespace polyopt {
+
+enum class LensFormat { json, zemax, codev, pbrt };
+
+/// The format named by `format` ("json", "zmx", "seq", "pbrt"; empty = from the extension of
+/// `path`, or for "-" from the text itself). Throws Error for an unknown name or extension.
+LensFormat lens_format_of(const std::string& path, const std::string& format, const std::string& text);
+const char* format_name(LensFormat format);
+
+struct ImportedLens {
+  nlohmann::ordered_json prescription;  ///< the lens as polyopt's JSON prescription
+  std::vector<std::string> notes;       ///< what was assumed, estimated or skipped
+};
+
+/// Imports the bytes of a lens file; `where` names it in messages ("file:line: ...").
+ImportedLens import_lens(const std::string& bytes, const std::string& where, LensFormat format);
+
+ImportedLens import_zemax(const std::string& bytes, const std::string& where);
+ImportedLens import_codev(const std::string& bytes, const std::string& where);
+ImportedLens import_pbrt(const std::string& bytes, const std::string& where);
+
+/// The text of a file in UTF-8: UTF-16 LE with a byte-order mark and UTF-8 (with or without a
+/// mark) are decoded as such, anything else that is not valid UTF-8 is read as ISO-8859-1 (the
+/// three encodings Zemax files come in).
+std::string decode_text(const std::string& bytes);
+
+}  // namespace polyopt
