@@ -111,6 +111,10 @@ if(POLYOPT_BUILD_TESTS)
     tests/optics/paraxial_test.cpp
     tests/optics/supplement_example_test.cpp
     tests/compile/prescription_test.cpp
+    tests/compile/import/lens_import_test.cpp
+    tests/compile/import/zemax_test.cpp
+    tests/compile/import/codev_test.cpp
+    tests/compile/import/pbrt_test.cpp
     tests/compile/aperture_pruning_test.cpp
     tests/compile/compiler_test.cpp
     tests/compile/fit_test.cpp

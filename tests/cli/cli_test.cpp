@@ -338,6 +338,26 @@ std::vector<BadInput> bad_inputs() {
        error_line("lens.poly: truncated: expected at least 24 bytes, got 0")},
       {"exact with a blob", {{"lens.poly", blob}, {"rays.csv", kRays}}, eval_blob + " --exact", 1,
        error_line("lens.poly: --exact needs the prescription (LENS.json), not a compiled blob")},
+      // Import: the file and line, and nothing written.
+      {"import: a tilt", {{"lens.seq", "SO 0 1e10\nS 0 5\nSTO\nCIR 5\nADE 3\nS 0.02 4 NBK7_SCHOTT\nS 0 40\nSI 0 0\n"}},
+       "import lens.seq -o out/lens.json", 1, error_line("lens.seq:5: ADE is a tilt about x, which polyopt cannot import")},
+      {"import: a coordinate break", {{"lens.zmx", "MODE SEQ\nSURF 0\n  DISZ INFINITY\nSURF 1\n  TYPE COORDBRK\n"}},
+       "import lens.zmx -o out/lens.json", 1,
+       error_line("lens.zmx:5: TYPE COORDBRK is a coordinate break (tilt or decentre), which polyopt cannot import")},
+      {"import: a short pbrt row", {{"lens.dat", "0 5 0 12\n50 5 1.5\n"}}, "import lens.dat -o out/lens.json", 1,
+       error_line("lens.dat:2: a lens row has 4 columns (radius, thickness, index, aperture diameter), got 3")},
+      {"compile: a bad pbrt row", {{"lens.dat", "0 5 0 12\n50 5 1.5\n"}}, "compile lens.dat -o out", 1,
+       error_line("lens.dat:2: a lens row has 4 columns (radius, thickness, index, aperture diameter), got 3")},
+      {"import: no pupil for the rims", {{"lens.seq", "SO 0 1e10\nS 0.02 4 NBK7_SCHOTT\nS 0 40\nSI 0 0\n"}},
+       "import lens.seq -o out/lens.json", 1,
+       error_line("lens.seq: line 2 (S 1): the surface has no semi-diameter, and the file gives no entrance pupil "
+                  "diameter or f-number to derive one from")},
+      {"import: unknown format", {{"lens.seq", "SO 0 1e10\n"}}, "import lens.seq --format codev -o out/lens.json", 1,
+       error_line("--format: unknown format 'codev': one of json, zmx, seq, pbrt")},
+      {"import of a prescription", {{"lens.json", singlet()}}, "import lens.json -o out/lens2.json", 1,
+       error_line("lens.json: is a JSON prescription already (import reads .zmx, .seq, .dat)")},
+      {"eval: both inputs on stdin", {}, "eval - - -o out/r.csv", 1,
+       error_line("eval: LENS and RAYS.csv cannot both be standard input (-)")},
       // Usage.
       // Poor (reported): an unknown subcommand is reported as a missing one, without its name.
       {"unknown subcommand", {}, "frobnicate", 2, usage_error("unknown subcommand 'frobnicate'")},
@@ -583,6 +603,68 @@ TEST_CASE("focus --json gives the library's paraxial data", "[cli]") {
     CHECK(j["lens"] == lens.name);
     CHECK(j["wavelength_nm"].get<double>() == lens.wavelength_nm);
   }
+}
+
+/// polyopt with standard input from dir/`stdin_file`.
+Run polyopt_with_input(const TempDir& dir, const std::string& args, const std::string& stdin_file) {
+  dir.mkdir(".capture");
+  const std::string out = dir / ".capture/stdout", err = dir / ".capture/stderr";
+  const std::string command = "cd " + shell_quote(dir.path()) + " && " + shell_quote(POLYOPT_BINARY) + " " + args +
+                              " >" + shell_quote(out) + " 2>" + shell_quote(err) + " <" + shell_quote(stdin_file);
+  const int rc = std::system(command.c_str());
+  Run r;
+  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : 128 + WTERMSIG(rc);
+  r.out = read_bytes(out);
+  r.err = read_bytes(err);
+  return r;
+}
+
+const std::string kPbrtSinglet = "# a singlet\n0 5 0 12.5\n25.75 5.34 1.5168 25.4\n0 0 1 25.4\n";
+
+TEST_CASE("import writes a prescription that every command reads; - is standard input and output", "[cli]") {
+  TempDir dir;
+  dir.write("singlet.dat", kPbrtSinglet);
+  const Run r = polyopt(dir, "import singlet.dat -o singlet.json");
+  REQUIRE(r.status == 0);
+  CHECK(r.out.empty());
+  CHECK(r.err.find("polyopt: imported 3 surfaces of 'a singlet': EFL ") != std::string::npos);
+  const Lens lens = load_lens(dir / "singlet.json");
+  CHECK(lens.surfaces.size() == 3);
+  // The imported file and the JSON it became give the same focus.
+  const Run from_json = polyopt(dir, "focus --json singlet.json");
+  const Run from_dat = polyopt(dir, "focus --json singlet.dat");
+  REQUIRE(from_json.status == 0);
+  REQUIRE(from_dat.status == 0);
+  CHECK(from_json.out == from_dat.out);
+  CHECK(nlohmann::json::parse(from_json.out)["stop_surface"] == 0);
+  // Standard input and output.
+  const Run piped = polyopt_with_input(dir, "import - --format pbrt -o -", "singlet.dat");
+  REQUIRE(piped.status == 0);
+  CHECK(nlohmann::json::parse(piped.out)["surfaces"] == nlohmann::json::parse(read_bytes(dir / "singlet.json"))["surfaces"]);
+  const Run focus_stdin = polyopt_with_input(dir, "focus --json -", "singlet.json");
+  REQUIRE(focus_stdin.status == 0);
+  CHECK(focus_stdin.out == from_json.out);
+  // eval: rays from standard input, the result on standard output equal to the file's.
+  dir.write("rays.csv", kRays);
+  const Run to_file = polyopt(dir, "eval singlet.json rays.csv --exact -o out.csv");
+  const Run from_stdin = polyopt_with_input(dir, "eval singlet.json - --exact -o -", "rays.csv");
+  REQUIRE(to_file.status == 0);
+  REQUIRE(from_stdin.status == 0);
+  CHECK(from_stdin.out == read_bytes(dir / "out.csv"));
+}
+
+TEST_CASE("compile, focus and validate name the stop of a lens without a marked one", "[cli]") {
+  TempDir dir;
+  dir.write("lens.json", lens_json(kFront + ", " + kBack));
+  const Run focus = polyopt(dir, "focus --json lens.json");
+  REQUIRE(focus.status == 0);
+  CHECK(nlohmann::json::parse(focus.out)["stop_surface"] == 0);
+  const Run compile = polyopt(dir, "compile --json lens.json -o .");
+  REQUIRE(compile.status == 0);
+  CHECK(nlohmann::json::parse(compile.out)["stop_surface"] == 0);
+  const Run text = polyopt(dir, "focus lens.json");
+  CHECK(text.out.find("aperture stop: surface 0 (the rim that limits the axial beam; no surface is marked stop)") !=
+        std::string::npos);
 }
 
 TEST_CASE("glass looks up an index and lists the catalogue", "[cli]") {

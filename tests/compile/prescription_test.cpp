@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "base/error.h"
+#include "optics/paraxial.h"
 
 namespace {
 
@@ -285,3 +286,32 @@ TEST_CASE("surface_sag", "[prescription]") {
 }
 
 }  // namespace
+
+TEST_CASE("a lens without a marked stop: the stop is the rim that limits the axial beam", "[prescription]") {
+  // A plano-convex singlet alone: its two rims, 12.7 mm and 12.7 mm, meet a beam that narrows
+  // after the first, so the first limits; shrink the second below the beam and it limits.
+  const std::string front = R"({"radius": 25.75, "thickness": 5.34, "material": "N-BK7", "semi_diameter": 12.7})";
+  const Lens a = parse_lens(lens_json(front + R"(, {"thickness": 46.3, "material": "air", "semi_diameter": 12.7})"),
+                            "lens.json");
+  CHECK(a.limiting_rim == 0);
+  CHECK(aperture_stop(a) == 0);
+  const Lens b = parse_lens(lens_json(front + R"(, {"thickness": 46.3, "material": "air", "semi_diameter": 10})"),
+                            "lens.json");
+  CHECK(aperture_stop(b) == 1);
+  // The entrance pupil follows: the second rim seen through the first surface.
+  const ParaxialData p = paraxial(b, b.wavelength_nm);
+  CHECK(p.y.entrance_pupil_semi_diameter > 10);
+  CHECK(p.y.entrance_pupil_semi_diameter < 12.7);
+
+  // Every corpus lens, its stop mark taken away: the rule finds the stop the designer marked
+  // (their rims are chosen so that they do not clip the axial beam).
+  for (const char* name : {"double_gauss_50mm", "cooke_triplet", "tessar", "petzval", "telephoto", "wide_angle_28mm",
+                           "retrofocus_35mm", "double_gauss_f1_4", "normal_f1_2", "ultra_wide_20mm"}) {
+    INFO(name);
+    Lens lens = load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/" + name + ".json");
+    const std::size_t marked = aperture_stop(lens);
+    REQUIRE(lens.surfaces[marked].stop);
+    lens.surfaces[marked].stop = false;
+    CHECK(find_aperture_stop(lens, lens.wavelength_nm) == marked);
+  }
+}

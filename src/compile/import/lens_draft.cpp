@@ -286,7 +286,7 @@ ImportedLens finish_draft(LensDraft d) {
     if (static_cast<int>(i) == stop) {
       o["stop"] = true;
     } else {
-      if (s.radius != 0.0) o["radius"] = s.radius;
+      o["radius"] = s.radius;
       if (s.conic != 0.0) o["conic"] = s.conic;
       if (!s.aspheric.empty()) o["aspheric"] = s.aspheric;
       if (s.reflect) o["reflect"] = true;
