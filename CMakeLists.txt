@@ -41,8 +41,10 @@ polyopt_embed(blob_header_cpp kernels/polyopt_blob.h embedded_blob_header)
 add_library(polyopt STATIC
   src/base/atomic_file.cpp
   src/base/suggest.cpp
+  src/base/text_encoding.cpp
   src/poly/monomial_index.cpp
   src/optics/material.cpp
+  src/optics/agf_catalog.cpp
   src/optics/tracer.cpp
   src/optics/elements.cpp
   src/optics/paraxial.cpp
@@ -102,9 +104,11 @@ if(POLYOPT_BUILD_TESTS)
   add_executable(polyopt_tests
     tests/main.cpp
     tests/base/suggest_test.cpp
+    tests/base/text_encoding_test.cpp
     tests/poly/trunc_poly_test.cpp
     tests/poly/series_test.cpp
     tests/optics/material_test.cpp
+    tests/optics/agf_catalog_test.cpp
     tests/optics/ray_transfer_test.cpp
     tests/optics/tracer_test.cpp
     tests/optics/elements_test.cpp

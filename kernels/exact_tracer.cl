@@ -89,6 +89,18 @@ real refractive_index(__global const real* m, real lambda_nm) {
     for (int i = 1; i + 1 < count; i += 2) n2 += c[i] * integer_power(L, (int)round(c[i + 1]));
     return sqrt(n2);
   }
+  if (formula == 4) {
+    // Herzberger: n = c0 + c1 M + c2 M^2 + c3 L^2 + c4 L^4 + c5 L^6, M = 1 / (L^2 - 0.028)
+    const real L2 = L * L;
+    const real M = R(1.0) / (L2 - R(0.028));
+    return c[0] + c[1] * M + c[2] * M * M + c[3] * L2 + c[4] * L2 * L2 + c[5] * L2 * L2 * L2;
+  }
+  if (formula == 5) return c[0] + c[1] / L + c[2] / (L * L * L * sqrt(L));  // Conrady
+  if (formula == 6) {
+    // Two resonances and a power term: n^2 = c0 + c1 / (L^2 - c2) + c3 L^2 / (L^2 - c4) + c5 L^2
+    const real L2 = L * L;
+    return sqrt(c[0] + c[1] / (L2 - c[2]) + c[3] * L2 / (L2 - c[4]) + c[5] * L2);
+  }
   return NAN;
 }
 

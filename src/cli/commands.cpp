@@ -13,6 +13,7 @@
 #include "base/error.h"
 #include "base/suggest.h"
 #include "cli/command.h"
+#include "optics/agf_catalog.h"
 
 namespace polyopt::cli {
 namespace {
@@ -42,9 +43,14 @@ int run(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "polyopt 0.1.0");
 
+  // Glass catalogues for every subcommand, given before or after the subcommand's name.
+  std::vector<std::string> glass_catalogs;
+  app.add_option("--glass-catalog", glass_catalogs,
+                 "Zemax AGF glass catalogue FILE.agf, searched before the built-in one (repeatable)");
   std::vector<std::pair<CLI::App*, std::unique_ptr<Command>>> subs;
   for (const Subcommand& row : kSubcommands) {
     CLI::App* sub = app.add_subcommand(row.name, row.help);
+    sub->fallthrough();
     subs.emplace_back(sub, row.make());
     subs.back().second->setup(sub);
   }
@@ -71,6 +77,7 @@ int run(int argc, char** argv) {
     return 2;
   }
   try {
+    for (const std::string& path : glass_catalogs) load_glass_catalog(path);
     for (auto& [sub, command] : subs)
       if (sub->parsed()) return command->run();
   } catch (const Error& e) {

@@ -5,12 +5,14 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "base/suggest.h"
 #include "compile/import/lens_import.h"
+#include "optics/agf_catalog.h"
 #include "optics/paraxial.h"
 #include "optics/ray_transfer.h"
 
@@ -303,7 +305,19 @@ Lens parse_lens(const std::string& text, const std::string& where) {
   }
   Fields f(doc, where, "",
            {"name", "source", "focal_length_mm", "focal_length_x_mm", "f_number", "wavelength_nm", "object_distance_mm",
-            "sensor", "notes", "surfaces"});
+            "sensor", "notes", "glass_catalogs", "surfaces"});
+  // AGF catalogues named by the prescription, relative to its directory, before its glasses.
+  if (f.has("glass_catalogs")) {
+    const json& list = f.get("glass_catalogs");
+    if (!list.is_array()) f.fail("/glass_catalogs", "must be an array of AGF file names, got " + describe(list));
+    const std::filesystem::path base = std::filesystem::path(where).parent_path();
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string pointer = "/glass_catalogs/" + std::to_string(i);
+      if (!list[i].is_string()) f.fail(pointer, "must be a file name, got " + describe(list[i]));
+      const std::filesystem::path file = list[i].get<std::string>();
+      load_glass_catalog((file.is_absolute() || base.empty() ? file : base / file).string());
+    }
+  }
   Lens lens;
   lens.name = f.text("name");
   if (lens.name.empty()) f.fail("/name", "must not be empty");

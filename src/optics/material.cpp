@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <mutex>
 #include <cassert>
 #include <cctype>
 #include <cstdlib>
@@ -145,6 +146,38 @@ const Catalogue& catalogue_data() {
 
 OpticalMaterial::OpticalMaterial() = default;
 
+namespace {
+
+std::mutex g_user_mutex;
+std::vector<OpticalMaterial> g_user_glasses;  // the latest catalogue first
+
+}  // namespace
+
+OpticalMaterial OpticalMaterial::catalogue_glass(std::string maker, std::string name, DispersionFormula formula,
+                                                 std::vector<double> coefficients, double min_lambda_nm,
+                                                 double max_lambda_nm,
+                                                 std::vector<std::pair<double, double>> extinction) {
+  OpticalMaterial m;
+  m.maker_ = std::move(maker);
+  m.name_ = std::move(name);
+  m.formula_ = formula;
+  m.coefficients_ = std::move(coefficients);
+  m.min_lambda_nm_ = min_lambda_nm;
+  m.max_lambda_nm_ = max_lambda_nm;
+  m.extinction_ = std::move(extinction);
+  return m;
+}
+
+void OpticalMaterial::add_catalogue(const std::vector<OpticalMaterial>& glasses) {
+  const std::lock_guard<std::mutex> lock(g_user_mutex);
+  g_user_glasses.insert(g_user_glasses.begin(), glasses.begin(), glasses.end());
+}
+
+void OpticalMaterial::clear_user_catalogues() {
+  const std::lock_guard<std::mutex> lock(g_user_mutex);
+  g_user_glasses.clear();
+}
+
 OpticalMaterial::OpticalMaterial(const std::string& name) {
   const std::string key = lookup_key(name);
   if (key == "AIR") return;
@@ -157,9 +190,24 @@ OpticalMaterial::OpticalMaterial(const std::string& name) {
   if (const auto colon = key.find(':'); colon != std::string::npos) {
     maker = key.substr(0, colon);
     glass_key = key.substr(colon + 1);
-    if (std::find(cat.makers.begin(), cat.makers.end(), maker) == cat.makers.end())
+    bool user_maker = false;
+    {
+      const std::lock_guard<std::mutex> lock(g_user_mutex);
+      for (const OpticalMaterial& g : g_user_glasses) user_maker = user_maker || lookup_key(g.maker()) == maker;
+    }
+    if (!user_maker && std::find(cat.makers.begin(), cat.makers.end(), maker) == cat.makers.end())
       throw Error("unknown glass maker '" + name.substr(0, name.find(':')) + "' in '" + name + "'" +
                   did_you_mean(maker, cat.makers));
+  }
+
+  // User catalogues (AGF files) first.
+  {
+    const std::lock_guard<std::mutex> lock(g_user_mutex);
+    for (const OpticalMaterial& g : g_user_glasses)
+      if (lookup_key(g.name()) == glass_key && (maker.empty() || lookup_key(g.maker()) == maker)) {
+        *this = g;
+        return;
+      }
   }
 
   if (const OpticalMaterial* glass = cat.find(glass_key, maker)) {

@@ -5,6 +5,11 @@
 //   sellmeier     n^2 = 1 + c[0] + sum_i c[2i-1] L^2 / (L^2 - c[2i])
 //   power_series  n^2 = c[0] + sum_i c[2i-1] L^c[2i]            (integer exponents c[2i])
 //   cauchy        n = c[0] + c[1] / L^2                          (the {nd, vd} model, see docs)
+//   herzberger    n = c0 + c1 M + c2 M^2 + c3 L^2 + c4 L^4 + c5 L^6, M = 1 / (L^2 - 0.028)
+//   conrady       n = c0 + c1 / L + c2 / L^3.5
+//   resonance2    n^2 = c0 + c1 / (L^2 - c2) + c3 L^2 / (L^2 - c4) + c5 L^2
+//                 (AGF's Handbook of Optics 1 and 2 and Sellmeier 2; AGF's other formulas are
+//                 sellmeier or power_series, see optics/agf_catalog.h)
 // The catalogue figures come from the refractiveindex.info database (CC0), see README.
 #pragma once
 
@@ -14,7 +19,15 @@
 
 namespace polyopt {
 
-enum class DispersionFormula { constant = 0, sellmeier = 1, power_series = 2, cauchy = 3 };
+enum class DispersionFormula {
+  constant = 0,
+  sellmeier = 1,
+  power_series = 2,
+  cauchy = 3,
+  herzberger = 4,
+  conrady = 5,
+  resonance2 = 6,
+};
 
 /// Fraunhofer lines used for nd and vd (nm).
 constexpr double kLambdaD = 587.5618;
@@ -59,6 +72,16 @@ class OpticalMaterial {
   /// extinction table (1 for materials without one).
   double internal_transmittance(double lambda_nm, double path_mm) const;
 
+  /// A glass of a user catalogue (an AGF file): formula, coefficients (micrometres), range.
+  static OpticalMaterial catalogue_glass(std::string maker, std::string name, DispersionFormula formula,
+                                         std::vector<double> coefficients, double min_lambda_nm, double max_lambda_nm,
+                                         std::vector<std::pair<double, double>> extinction);
+  /// Adds the glasses of a user catalogue: name lookups find them before the built-in catalogue
+  /// (a later catalogue before an earlier one), by plain name or "MAKER:NAME". Process-wide.
+  static void add_catalogue(const std::vector<OpticalMaterial>& glasses);
+  /// Forgets the user catalogues (for tests).
+  static void clear_user_catalogues();
+
   /// "MAKER:NAME" for every catalogue glass, in catalogue order.
   static std::vector<std::string> catalogue_names();
   /// All catalogue glasses.
@@ -102,6 +125,21 @@ T OpticalMaterial::index(const T& lambda_nm) const {
       T n2 = L2 * 0.0 + (1.0 + c[0]);
       for (std::size_t i = 1; i + 1 < c.size(); i += 2) n2 = n2 + c[i] * L2 / (L2 - c[i + 1]);
       return sqrt(n2);
+    }
+    case DispersionFormula::herzberger: {
+      const T L = lambda_nm * 1e-3;
+      const T L2 = L * L;
+      const T M = 1.0 / (L2 - 0.028);
+      return c[0] + c[1] * M + c[2] * M * M + c[3] * L2 + c[4] * L2 * L2 + c[5] * L2 * L2 * L2;
+    }
+    case DispersionFormula::conrady: {
+      const T L = lambda_nm * 1e-3;
+      return c[0] + c[1] / L + c[2] / (L * L * L * sqrt(L));
+    }
+    case DispersionFormula::resonance2: {
+      const T L = lambda_nm * 1e-3;
+      const T L2 = L * L;
+      return sqrt(c[0] + c[1] / (L2 - c[2]) + c[3] * L2 / (L2 - c[4]) + c[5] * L2);
     }
     case DispersionFormula::power_series: {
       const T L = lambda_nm * 1e-3;

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "base/text_encoding.h"
+
 namespace polyopt {
 
 enum class LensFormat { json, zemax, codev, pbrt };
@@ -32,9 +34,5 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where);
 ImportedLens import_codev(const std::string& bytes, const std::string& where);
 ImportedLens import_pbrt(const std::string& bytes, const std::string& where);
 
-/// The text of a file in UTF-8: UTF-16 LE with a byte-order mark and UTF-8 (with or without a
-/// mark) are decoded as such, anything else that is not valid UTF-8 is read as ISO-8859-1 (the
-/// three encodings Zemax files come in).
-std::string decode_text(const std::string& bytes);
 
 }  // namespace polyopt

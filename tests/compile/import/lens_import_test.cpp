@@ -1,5 +1,5 @@
-// The entry point of the importers (src/compile/import/lens_import.h): text encodings and the
-// choice of format by flag, extension and content.
+// The entry point of the importers (src/compile/import/lens_import.h): the choice of format by
+// flag, extension and content.
 #include <catch2/catch.hpp>
 
 #include <string>
@@ -8,16 +8,6 @@
 #include "compile/import/lens_import.h"
 
 using namespace polyopt;
-
-TEST_CASE("decode_text: UTF-16 LE with a mark, UTF-8, ISO-8859-1", "[import]") {
-  // "Ø18" in each encoding.
-  CHECK(decode_text(std::string("\xFF\xFE\xD8\x00" "1\x00" "8\x00", 8)) == "\xC3\x98" "18");
-  CHECK(decode_text("\xC3\x98" "18") == "\xC3\x98" "18");
-  CHECK(decode_text("\xEF\xBB\xBF" "\xC3\x98" "18") == "\xC3\x98" "18");
-  CHECK(decode_text("\xD8" "18") == "\xC3\x98" "18");
-  // A surrogate pair: U+1F50D.
-  CHECK(decode_text(std::string("\xFF\xFE\x3D\xD8\x0D\xDD", 6)) == "\xF0\x9F\x94\x8D");
-}
 
 TEST_CASE("lens_format_of: the flag, then the extension, then for standard input the content", "[import]") {
   CHECK(lens_format_of("a.zmx", "", "") == LensFormat::zemax);
