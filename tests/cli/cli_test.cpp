@@ -667,6 +667,36 @@ TEST_CASE("compile, focus and validate name the stop of a lens without a marked 
         std::string::npos);
 }
 
+// A Herzberger glass (AGF formula 3) of index about 1.6.
+const std::string kHerzbergerAgf =
+    "CC test catalogue\nNM HZ1 3 0 1.605212 40 0 0\nCD 1.585 0.006 0.0002 -0.002 1e-5 -1e-7\nLD 0.35 2.0\n";
+
+TEST_CASE("--glass-catalog and glass_catalogs: AGF glasses in glass, compile and validate", "[cli][pocl]") {
+  TempDir dir;
+  dir.write("test.agf", kHerzbergerAgf);
+  const Run glass = polyopt(dir, "glass HZ1 --glass-catalog test.agf");
+  REQUIRE(glass.status == 0);
+  CHECK(glass.out.rfind("TEST:HZ1: n(587.5618 nm) = ", 0) == 0);
+  const Run unknown = polyopt(dir, "glass HZ1");
+  CHECK(unknown.status == 1);
+  // A prescription that names the catalogue, relative to its own directory.
+  dir.mkdir("lens");
+  dir.write("lens/test.agf", kHerzbergerAgf);
+  dir.write("lens/lens.json", singlet(R"({"radius": 25.75, "thickness": 5.34, "material": "HZ1", "semi_diameter": 12.7})",
+                                      R"("glass_catalogs": ["test.agf"], )"));
+  const Run compile = polyopt(dir, "compile --json lens/lens.json -o .");
+  REQUIRE(compile.status == 0);
+  // The exact tracer kernel computes the Herzberger index as the CPU does: the spectral
+  // polynomials (the CPU's formula expanded) agree with it as closely as with N-BK7 (6.7 um at
+  // this degree; an index off by 0.001 would be some 100 um).
+  const Run validate = polyopt(dir, "validate --json --spectral --degree 7 --rays 500 lens/lens.json");
+  REQUIRE(validate.status == 0);
+  CHECK(nlohmann::json::parse(validate.out)["rms_position_error_um"].get<double>() < 15.0);
+  const Run bad = polyopt(dir, "focus lens/lens.json --glass-catalog missing.agf");
+  CHECK(bad.status == 1);
+  CHECK(bad.err == "polyopt: error: missing.agf: cannot open: No such file or directory\n");
+}
+
 TEST_CASE("glass looks up an index and lists the catalogue", "[cli]") {
   TempDir dir;
   const Run r = polyopt(dir, "glass N-BK7");
