@@ -688,7 +688,7 @@ TEST_CASE("--glass-catalog and glass_catalogs: AGF glasses in glass, compile and
   REQUIRE(compile.status == 0);
   // The exact tracer kernel computes the Herzberger index as the CPU does: the spectral
   // polynomials (the CPU's formula expanded) agree with it as closely as with N-BK7 (6.7 um at
-  // this degree; an index off by 0.001 would be some 100 um).
+  // this degree); tests/device/exact_device_test.cpp compares the kernel's index ray for ray.
   const Run validate = polyopt(dir, "validate --json --spectral --degree 7 --rays 500 lens/lens.json");
   REQUIRE(validate.status == 0);
   CHECK(nlohmann::json::parse(validate.out)["rms_position_error_um"].get<double>() < 15.0);

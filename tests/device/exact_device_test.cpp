@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "base/error.h"
+#include "optics/agf_catalog.h"
 #include "optics/tracer.h"
 
 using namespace polyopt;
@@ -348,6 +349,21 @@ TEST_CASE("device exact tracer agrees with the C++ tracer in double", "[pocl]") 
   SECTION("stop, spheres, flats, rims") { check_double(doublet(), ray_grid(8.5, 0.1)); }
   SECTION("conics and even aspheres") { check_double(aspheres(), ray_grid(13, 0.1)); }
   SECTION("cylindrical x and y") { check_double(cylinders(), ray_grid(16, 0.2)); }
+  SECTION("the AGF formulas: Herzberger, Conrady, two resonances") {
+    // The doublet's glasses replaced by AGF glasses of the three formulas the catalogue lacks.
+    const auto glasses = parse_agf(
+        "NM HZ 3 0 1.605212 40 0 0\nCD 1.585 0.006 0.0002 -0.002 1e-5 -1e-7\nLD 0.35 2.0\n"
+        "NM CO 5 0 1.501498 60 0 0\nCD 1.49 0.006 0.0002\nLD 0.35 2.0\n"
+        "NM HB 7 0 1.516429 60 0 0\nCD 2.27 0.011 0.012 0.01\nLD 0.35 2.0\n",
+        "TEST", "test.agf");
+    for (const OpticalMaterial& glass : glasses) {
+      Lens lens = doublet();
+      lens.name = glass.name();
+      for (Surface& surface : lens.surfaces)
+        if (!surface.material.is_air()) surface.material = glass;
+      check_double(lens, ray_grid(8.5, 0.1));
+    }
+  }
   SECTION("mirrors, negative thicknesses") { check_double(cassegrain(), ray_grid(52, 0.005)); }
   SECTION("total internal reflection") { check_double(half_ball(), ray_grid(11, 0.05)); }
   SECTION("lambert and an explicit image distance") {
