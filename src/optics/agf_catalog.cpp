@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 
@@ -167,6 +168,13 @@ std::vector<OpticalMaterial> parse_agf(const std::string& bytes, const std::stri
 }
 
 void load_glass_catalog(const std::string& path) {
+  // A catalogue is a file of a few megabytes at most: a device or a directory is refused before
+  // it is read (reading /dev/zero would never end).
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw Error(path, "is not a regular file (an AGF glass catalogue is expected)");
+  if (std::filesystem::is_regular_file(path, ec) && std::filesystem::file_size(path, ec) > (std::uintmax_t{256} << 20))
+    throw Error(path, "is larger than 256 MiB: not an AGF glass catalogue");
   std::string maker = std::filesystem::path(path).stem().string();
   for (char& c : maker) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   OpticalMaterial::add_catalogue(parse_agf(read_file(path), maker, path));
