@@ -7,7 +7,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${FUZZ_SECONDS:-60}"
-targets=(fuzz_prescription fuzz_rays_csv fuzz_blob fuzz_compile)
+targets=(fuzz_prescription fuzz_rays_csv fuzz_blob fuzz_compile fuzz_import)
 
 # clang and its runtime (libFuzzer, the sanitizers), only when missing.
 bash scripts/setup.sh clang libclang-rt-14-dev
@@ -26,7 +26,8 @@ cmake --build build-fuzz -j "$(nproc)" --target "${targets[@]}" > build-fuzz/bui
 # Seed corpora, rebuilt each run; what the fuzzers add goes to build-fuzz/corpus/<target>.
 seeds=build-fuzz/seeds
 rm -rf "$seeds"
-mkdir -p "$seeds"/fuzz_prescription "$seeds"/fuzz_rays_csv "$seeds"/fuzz_blob "$seeds"/fuzz_compile
+mkdir -p "$seeds"/fuzz_prescription "$seeds"/fuzz_rays_csv "$seeds"/fuzz_blob "$seeds"/fuzz_compile "$seeds"/fuzz_import
+cp tests/fuzz/seeds/import/* "$seeds"/fuzz_import/
 cp lenses/*.json "$seeds"/fuzz_prescription/
 cp lenses/*.json "$seeds"/fuzz_compile/
 cp tests/fuzz/seeds/rays/*.csv "$seeds"/fuzz_rays_csv/

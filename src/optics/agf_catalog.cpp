@@ -136,7 +136,10 @@ std::vector<OpticalMaterial> parse_agf(const std::string& bytes, const std::stri
       if (w.size() < 3) throw Error(at, "NM record needs a name and a formula number");
       g = Pending{};
       g.name = w[1];
-      g.formula = static_cast<int>(number(2));
+      const double formula = number(2);
+      if (!(formula >= 0 && formula <= 100) || formula != std::floor(formula))
+        throw Error(at, "NM: the formula number must be a whole number 1 to 13, got " + w[2]);
+      g.formula = static_cast<int>(formula);
       g.nd = w.size() > 4 ? number(4) : NAN;
       g.line = line_number;
       open = true;

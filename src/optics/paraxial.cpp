@@ -2,6 +2,9 @@
 
 #include "optics/lens_trace.h"
 
+#include <array>
+#include <vector>
+
 namespace polyopt {
 
 void transfer_matrices(const Lens& lens, std::size_t count, double lambda_nm, TransferMatrix& mx, TransferMatrix& my) {
@@ -20,16 +23,29 @@ void transfer_matrices(const Lens& lens, std::size_t count, double lambda_nm, Tr
 }
 
 std::size_t find_aperture_stop(const Lens& lens, double lambda_nm) {
+  // One paraxial trace records, at every surface, the linear part of the ray height in the
+  // input height (A) and slope (B), for both sections.
+  std::vector<std::array<double, 4>> heights(lens.surfaces.size(), {0, 0, 0, 0});
+  PlaneRay<Poly4d> ray{Poly4d::variable(0, 1), Poly4d::variable(1, 1), Poly4d::variable(2, 1),
+                       Poly4d::variable(3, 1), 1.0};
+  auto index = [lambda_nm](const OpticalMaterial& m) { return Poly4d(m.get_index(lambda_nm)); };
+  auto c = [](const Poly4d& p, int var) { return p.degree() >= 1 ? p[1 + var] : 0.0; };
+  auto record = [&](std::size_t i, const Poly4d& x, const Poly4d& y) {
+    heights[i] = {c(x, 0), c(x, 2), c(y, 1), c(y, 3)};
+    return BlockReason::none;
+  };
+  Poly4d transmittance;
+  int at = -1;
+  trace_lens(lens, ray, index, 0.0, record, transmittance, at);
   // The axial marginal ray: parallel to the axis at unit height for an object at infinity, else
   // through the axial object point with unit slope (x = s u on the first vertex plane).
   std::size_t best = 0;
   double best_ratio = INFINITY;
+  const double s = lens.object_distance_mm;
   for (std::size_t i = 0; i < lens.surfaces.size(); ++i) {
-    TransferMatrix mx, my;
-    transfer_matrices(lens, i + 1, lambda_nm, mx, my);
-    const double s = lens.object_distance_mm;
-    const double hx = lens.object_at_infinity ? mx.A : mx.A * s + mx.B;
-    const double hy = lens.object_at_infinity ? my.A : my.A * s + my.B;
+    const auto& h4 = heights[i];
+    const double hx = lens.object_at_infinity ? h4[0] : h4[0] * s + h4[1];
+    const double hy = lens.object_at_infinity ? h4[2] : h4[2] * s + h4[3];
     const double h = std::max(std::abs(hx), std::abs(hy));
     if (!(h > 0)) continue;
     const double ratio = lens.surfaces[i].semi_diameter / h;

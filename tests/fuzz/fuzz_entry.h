@@ -13,6 +13,7 @@
 
 #include "base/error.h"
 #include "compile/compiler.h"
+#include "compile/import/lens_import.h"
 #include "compile/prescription.h"
 #include "compile/ray_csv.h"
 #include "emit/blob.h"
@@ -42,6 +43,20 @@ inline void prescription_one(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
     parse_lens(text, "fuzz.json");
+  } catch (const Error&) {
+  }
+}
+
+/// The lens-file importers (Zemax, Code V, pbrt, as the input's length picks them), then the
+/// prescription loader on what they wrote. Inputs over 64 KiB are left alone (real files are a
+/// few kilobytes, and the estimates of missing rims cost a paraxial trace per surface).
+inline void import_one(const std::uint8_t* data, std::size_t size) {
+  if (size > 65536) return;
+  const std::string bytes(reinterpret_cast<const char*>(data), size);
+  const LensFormat formats[] = {LensFormat::zemax, LensFormat::codev, LensFormat::pbrt};
+  try {
+    const ImportedLens imported = import_lens(bytes, "fuzz", formats[size % 3]);
+    parse_lens(imported.prescription.dump(), "fuzz");
   } catch (const Error&) {
   }
 }

@@ -56,6 +56,12 @@ TEST_CASE("fuzz regressions: compiles", "[fuzz-regression]") {
   CHECK(n > 0);
 }
 
+TEST_CASE("fuzz regressions: lens-file imports", "[fuzz-regression]") {
+  const std::size_t n =
+      replay({kFuzz / "regressions" / "fuzz_import", kFuzz / "seeds" / "import"}, polyopt::fuzz::import_one);
+  CHECK(n > 0);
+}
+
 TEST_CASE("fuzz regressions: ray files", "[fuzz-regression]") {
   const std::size_t n =
       replay({kFuzz / "regressions" / "fuzz_rays_csv", kFuzz / "seeds" / "rays"}, polyopt::fuzz::rays_csv_one);

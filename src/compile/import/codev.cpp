@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdlib>
 #include <map>
 
 #include "base/error.h"
@@ -42,8 +43,9 @@ bool glass_code(const std::string& word, double& nd, double& vd) {
   for (std::size_t i = 0; i < word.size(); ++i)
     if (i != dot && !std::isdigit(static_cast<unsigned char>(word[i]))) return false;
   const std::string n = word.substr(0, dot), v = word.substr(dot + 1);
-  nd = 1.0 + std::stod(n) / std::pow(10.0, static_cast<double>(n.size()));
-  vd = std::stod(v) / std::pow(10.0, static_cast<double>(v.size()) - 2.0);
+  if (n.size() > 6 || v.size() > 6) return false;  // six digits each at most, as Code V writes them
+  nd = 1.0 + std::strtod(n.c_str(), nullptr) / std::pow(10.0, static_cast<double>(n.size()));
+  vd = std::strtod(v.c_str(), nullptr) / std::pow(10.0, static_cast<double>(v.size()) - 2.0);
   return true;
 }
 
@@ -172,7 +174,7 @@ ImportedLens import_codev(const std::string& bytes, const std::string& where) {
       } else if (key == "WL") {
         for (std::size_t k = 1; k < words.size(); ++k) wavelengths.push_back(number(k));
       } else if (key == "REF") {
-        reference = static_cast<int>(number(1));
+        reference = whole_number(number(1), "REF", at);
       } else if (key == "YAN" || key == "XAN" || key == "YIM" || key == "XIM" || key == "YOB" || key == "XOB") {
         auto& list = key[1] == 'A' ? field_angles : key[1] == 'I' ? image_heights : object_heights;
         for (std::size_t k = 1; k < words.size(); ++k) list.push_back(std::abs(number(k)));

@@ -40,6 +40,12 @@ std::string upper(std::string s) {
   return s;
 }
 
+int whole_number(double value, const std::string& what, const std::string& where) {
+  if (!(std::abs(value) <= 1e9) || value != std::floor(value))
+    throw Error(where, fmt::format("{} must be a whole number, got {}", what, value));
+  return static_cast<int>(value);
+}
+
 namespace {
 
 /// Upper case without blanks, underscores and (optionally) hyphens.

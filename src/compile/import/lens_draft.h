@@ -63,5 +63,8 @@ std::vector<std::string> split_words(const std::string& line);
 /// Parses a whole word as a finite number; false when it is not one.
 bool parse_number(const std::string& word, double& value);
 std::string upper(std::string s);
+/// A count or index read as a number: throws Error(where, ...) unless it is a whole number
+/// of at most a billion (a cast of a larger double to int is undefined).
+int whole_number(double value, const std::string& what, const std::string& where);
 
 }  // namespace polyopt

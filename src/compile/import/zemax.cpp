@@ -134,14 +134,14 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
     } else if (key == "GCAT") {
       makers.assign(words.begin() + 1, words.end());
     } else if (key == "FTYP") {
-      field_type = static_cast<int>(number(2));
+      field_type = whole_number(number(2), "FTYP's field type", at);
     } else if (key == "XFLN" || key == "YFLN") {
       auto& f = key == "XFLN" ? field_x : field_y;
       for (std::size_t k = 1; k < words.size(); ++k) f.push_back(number(k));
     } else if (key == "WAVM") {
-      wavelengths_um[static_cast<int>(number(1))] = number(2);
+      wavelengths_um[whole_number(number(1), "WAVM's wavelength number", at)] = number(2);
     } else if (key == "PWAV") {
-      primary_wavelength = static_cast<int>(number(1));
+      primary_wavelength = whole_number(number(1), "PWAV", at);
     } else if (key == "SURF") {
       raw.emplace_back();
       raw.back().s.origin = fmt::format("line {} (SURF {})", line_number, words.size() > 1 ? words[1] : "?");
@@ -163,7 +163,7 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
       current().s.conic = number(1);
     } else if (key == "PARM") {
       Raw& r = current();
-      const int k = static_cast<int>(number(1));
+      const int k = whole_number(number(1), "PARM's parameter number", at);
       if (k < 1 || k > 16) throw Error(at, fmt::format("PARM {}: the parameter number must be 1 to 16", k));
       if (r.parm.size() < static_cast<std::size_t>(k)) r.parm.resize(static_cast<std::size_t>(k), 0.0);
       r.parm[static_cast<std::size_t>(k - 1)] = number(2);
