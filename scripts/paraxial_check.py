@@ -47,7 +47,7 @@ FNUM_WARN = 0.10
 SURFACE_KEYS = {"radius", "thickness", "material", "semi_diameter", "stop", "conic", "aspheric",
                 "cylindrical", "reflect", "comment"}
 LENS_KEYS = {"name", "source", "focal_length_mm", "focal_length_x_mm", "f_number",
-             "wavelength_nm", "object_distance_mm", "sensor", "notes", "surfaces"}
+             "wavelength_nm", "object_distance_mm", "sensor", "notes", "glass_catalogs", "surfaces"}
 
 
 class CheckError(Exception):
