@@ -52,9 +52,12 @@ std::string decode_text(const std::string& bytes) {
     }
     return out;
   }
-  if (bytes.size() >= 3 && bytes.compare(0, 3, "\xEF\xBB\xBF") == 0) return bytes.substr(3);
-  if (valid_utf8(bytes)) return bytes;
-  for (const char ch : bytes) append_utf8(out, static_cast<unsigned char>(ch));  // ISO-8859-1
+  // A UTF-8 mark is dropped; bytes that are still not UTF-8 after it are ISO-8859-1, so that
+  // what comes out is always valid UTF-8.
+  const std::string rest =
+      bytes.size() >= 3 && bytes.compare(0, 3, "\xEF\xBB\xBF") == 0 ? bytes.substr(3) : bytes;
+  if (valid_utf8(rest)) return rest;
+  for (const char ch : rest) append_utf8(out, static_cast<unsigned char>(ch));  // ISO-8859-1
   return out;
 }
 
