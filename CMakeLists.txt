@@ -42,12 +42,19 @@ polyopt_embed(blob_header_cpp kernels/polyopt_blob.h embedded_blob_header)
 add_library(polyopt STATIC
   src/base/atomic_file.cpp
   src/base/suggest.cpp
+  src/base/text_encoding.cpp
   src/poly/monomial_index.cpp
   src/optics/material.cpp
+  src/optics/agf_catalog.cpp
   src/optics/tracer.cpp
   src/optics/elements.cpp
   src/optics/paraxial.cpp
   src/compile/prescription.cpp
+  src/compile/import/lens_import.cpp
+  src/compile/import/lens_draft.cpp
+  src/compile/import/zemax.cpp
+  src/compile/import/codev.cpp
+  src/compile/import/pbrt.cpp
   src/compile/compiler.cpp
   src/compile/ray_aiming.cpp
   src/compile/ray_set.cpp
@@ -108,7 +115,8 @@ if(POLYOPT_BUILD_CLI)
     src/cli/sample_command.cpp
     src/cli/render_command.cpp
     src/cli/plot_command.cpp
-    src/cli/report_command.cpp)
+    src/cli/report_command.cpp
+    src/cli/import_command.cpp)
   set_target_properties(polyopt_cli PROPERTIES OUTPUT_NAME polyopt)
   target_link_libraries(polyopt_cli PRIVATE polyopt::polyopt CLI11::CLI11 polyopt_warnings)
 
@@ -120,15 +128,21 @@ if(POLYOPT_BUILD_TESTS)
   add_executable(polyopt_tests
     tests/main.cpp
     tests/base/suggest_test.cpp
+    tests/base/text_encoding_test.cpp
     tests/poly/trunc_poly_test.cpp
     tests/poly/series_test.cpp
     tests/optics/material_test.cpp
+    tests/optics/agf_catalog_test.cpp
     tests/optics/ray_transfer_test.cpp
     tests/optics/tracer_test.cpp
     tests/optics/elements_test.cpp
     tests/optics/paraxial_test.cpp
     tests/optics/supplement_example_test.cpp
     tests/compile/prescription_test.cpp
+    tests/compile/import/lens_import_test.cpp
+    tests/compile/import/zemax_test.cpp
+    tests/compile/import/codev_test.cpp
+    tests/compile/import/pbrt_test.cpp
     tests/compile/aperture_pruning_test.cpp
     tests/compile/compiler_test.cpp
     tests/compile/fit_test.cpp
@@ -219,7 +233,7 @@ if(POLYOPT_FUZZ)
   endif()
   set(polyopt_sanitizers -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_compile_options(polyopt PRIVATE -fsanitize=fuzzer-no-link ${polyopt_sanitizers})
-  foreach(target fuzz_prescription fuzz_rays_csv fuzz_blob fuzz_compile)
+  foreach(target fuzz_prescription fuzz_rays_csv fuzz_blob fuzz_compile fuzz_import)
     add_executable(${target} tests/fuzz/${target}.cpp)
     target_compile_options(${target} PRIVATE -fsanitize=fuzzer ${polyopt_sanitizers})
     target_link_options(${target} PRIVATE -fsanitize=fuzzer ${polyopt_sanitizers})

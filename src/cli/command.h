@@ -29,5 +29,6 @@ std::unique_ptr<Command> make_sample_command();
 std::unique_ptr<Command> make_render_command();
 std::unique_ptr<Command> make_plot_command();
 std::unique_ptr<Command> make_report_command();
+std::unique_ptr<Command> make_import_command();
 
 }  // namespace polyopt::cli

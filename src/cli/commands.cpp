@@ -13,6 +13,7 @@
 #include "base/error.h"
 #include "base/suggest.h"
 #include "cli/command.h"
+#include "optics/agf_catalog.h"
 
 namespace polyopt::cli {
 namespace {
@@ -25,6 +26,7 @@ struct Subcommand {
 };
 const Subcommand kSubcommands[] = {
     {"compile", "Compile a lens into NAME.poly and NAME.cl", make_compile_command},
+    {"import", "Convert a Zemax .zmx, Code V .seq or pbrt .dat lens file into LENS.json", make_import_command},
     {"focus", "Paraxial data: focal lengths, image distance, magnification, pupil", make_focus_command},
     {"eval", "Trace rays from a CSV file through the polynomials or the exact tracer", make_eval_command},
     {"print", "Print the equations and their statistics", make_print_command},
@@ -45,9 +47,14 @@ int run(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "polyopt 0.1.0");
 
+  // Glass catalogues for every subcommand, given before or after the subcommand's name.
+  std::vector<std::string> glass_catalogs;
+  app.add_option("--glass-catalog", glass_catalogs,
+                 "Zemax AGF glass catalogue FILE.agf, searched before the built-in one (repeatable)");
   std::vector<std::pair<CLI::App*, std::unique_ptr<Command>>> subs;
   for (const Subcommand& row : kSubcommands) {
     CLI::App* sub = app.add_subcommand(row.name, row.help);
+    sub->fallthrough();
     subs.emplace_back(sub, row.make());
     subs.back().second->setup(sub);
   }
@@ -74,6 +81,7 @@ int run(int argc, char** argv) {
     return 2;
   }
   try {
+    for (const std::string& path : glass_catalogs) load_glass_catalog(path);
     for (auto& [sub, command] : subs)
       if (sub->parsed()) return command->run();
   } catch (const Error& e) {

@@ -5,11 +5,15 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "base/suggest.h"
+#include "compile/import/lens_import.h"
+#include "optics/agf_catalog.h"
+#include "optics/paraxial.h"
 #include "optics/ray_transfer.h"
 
 namespace polyopt {
@@ -301,7 +305,19 @@ Lens parse_lens(const std::string& text, const std::string& where) {
   }
   Fields f(doc, where, "",
            {"name", "source", "focal_length_mm", "focal_length_x_mm", "f_number", "wavelength_nm", "object_distance_mm",
-            "sensor", "notes", "surfaces"});
+            "sensor", "notes", "glass_catalogs", "surfaces"});
+  // AGF catalogues named by the prescription, relative to its directory, before its glasses.
+  if (f.has("glass_catalogs")) {
+    const json& list = f.get("glass_catalogs");
+    if (!list.is_array()) f.fail("/glass_catalogs", "must be an array of AGF file names, got " + describe(list));
+    const std::filesystem::path base = std::filesystem::path(where).parent_path();
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string pointer = "/glass_catalogs/" + std::to_string(i);
+      if (!list[i].is_string()) f.fail(pointer, "must be a file name, got " + describe(list[i]));
+      const std::filesystem::path file = list[i].get<std::string>();
+      load_glass_catalog((file.is_absolute() || base.empty() ? file : base / file).string());
+    }
+  }
   Lens lens;
   lens.name = f.text("name");
   if (lens.name.empty()) f.fail("/name", "must not be empty");
@@ -343,12 +359,20 @@ Lens parse_lens(const std::string& text, const std::string& where) {
                   fmt::format("{} nm is outside the range of glass {} on surface {} ({:g} to {:g} nm)",
                               number_text(lens.wavelength_nm), m.name(), i, m.min_lambda_nm(), m.max_lambda_nm()));
   }
-  if (std::none_of(lens.surfaces.begin(), lens.surfaces.end(), [](const Surface& s) { return s.stop; }))
-    f.fail("/surfaces", "no aperture stop: mark one surface (a plane in air) with \"stop\": true");
   check_lens_geometry(lens, where);
+  // Without a marked stop, the rim that limits the axial beam is the stop, as in lens-design
+  // programs.
+  if (std::none_of(lens.surfaces.begin(), lens.surfaces.end(), [](const Surface& s) { return s.stop; }))
+    lens.limiting_rim = static_cast<int>(find_aperture_stop(lens, lens.wavelength_nm));
   return lens;
 }
 
-Lens load_lens(const std::string& path) { return parse_lens(read_file(path), path); }
+Lens load_lens(const std::string& path, const std::string& format) {
+  const std::string bytes = read_input(path);
+  const std::string where = input_name(path);
+  const LensFormat f = lens_format_of(path, format, bytes);
+  if (f == LensFormat::json) return parse_lens(bytes, where);
+  return parse_lens(import_lens(bytes, where, f).prescription.dump(), where);
+}
 
 }  // namespace polyopt

@@ -2,6 +2,9 @@
 
 #include "optics/lens_trace.h"
 
+#include <array>
+#include <vector>
+
 namespace polyopt {
 
 void transfer_matrices(const Lens& lens, std::size_t count, double lambda_nm, TransferMatrix& mx, TransferMatrix& my) {
@@ -17,6 +20,49 @@ void transfer_matrices(const Lens& lens, std::size_t count, double lambda_nm, Tr
   auto c = [](const Poly4d& p, int var) { return p.degree() >= 1 ? p[1 + var] : 0.0; };
   mx = {c(ray.x, 0), c(ray.x, 2), c(ray.dx, 0), c(ray.dx, 2)};
   my = {c(ray.y, 1), c(ray.y, 3), c(ray.dy, 1), c(ray.dy, 3)};
+}
+
+std::size_t find_aperture_stop(const Lens& lens, double lambda_nm) {
+  // One paraxial trace records, at every surface, the linear part of the ray height in the
+  // input height (A) and slope (B), for both sections.
+  std::vector<std::array<double, 4>> heights(lens.surfaces.size(), {0, 0, 0, 0});
+  PlaneRay<Poly4d> ray{Poly4d::variable(0, 1), Poly4d::variable(1, 1), Poly4d::variable(2, 1),
+                       Poly4d::variable(3, 1), 1.0};
+  auto index = [lambda_nm](const OpticalMaterial& m) { return Poly4d(m.get_index(lambda_nm)); };
+  auto c = [](const Poly4d& p, int var) { return p.degree() >= 1 ? p[1 + var] : 0.0; };
+  auto record = [&](std::size_t i, const Poly4d& x, const Poly4d& y) {
+    heights[i] = {c(x, 0), c(x, 2), c(y, 1), c(y, 3)};
+    return BlockReason::none;
+  };
+  Poly4d transmittance;
+  int at = -1;
+  trace_lens(lens, ray, index, 0.0, record, transmittance, at);
+  // The axial marginal ray: parallel to the axis at unit height for an object at infinity, else
+  // through the axial object point with unit slope (x = s u on the first vertex plane).
+  std::size_t best = 0;
+  double best_ratio = INFINITY;
+  const double s = lens.object_distance_mm;
+  for (std::size_t i = 0; i < lens.surfaces.size(); ++i) {
+    const auto& h4 = heights[i];
+    const double hx = lens.object_at_infinity ? h4[0] : h4[0] * s + h4[1];
+    const double hy = lens.object_at_infinity ? h4[2] : h4[2] * s + h4[3];
+    const double h = std::max(std::abs(hx), std::abs(hy));
+    if (!(h > 0)) continue;
+    const double ratio = lens.surfaces[i].semi_diameter / h;
+    if (ratio < best_ratio) {
+      best_ratio = ratio;
+      best = i;
+    }
+  }
+  return best;
+}
+
+std::size_t aperture_stop(const Lens& lens) {
+  for (std::size_t i = 0; i < lens.surfaces.size(); ++i)
+    if (lens.surfaces[i].stop) return i;
+  if (lens.limiting_rim >= 0 && static_cast<std::size_t>(lens.limiting_rim) < lens.surfaces.size())
+    return static_cast<std::size_t>(lens.limiting_rim);
+  return find_aperture_stop(lens, lens.wavelength_nm);
 }
 
 namespace {
@@ -60,9 +106,7 @@ ParaxialData paraxial(const Lens& lens, double lambda_nm) {
     if (s.reflect) dir = -dir;
   TransferMatrix sx, sy;
   double stop_sd = NAN;
-  std::size_t stop_index = lens.surfaces.size();
-  for (std::size_t i = 0; i < lens.surfaces.size(); ++i)
-    if (lens.surfaces[i].stop) stop_index = i;
+  const std::size_t stop_index = lens.surfaces.empty() ? 0 : aperture_stop(lens);
   if (stop_index < lens.surfaces.size()) {
     transfer_matrices(lens, stop_index + 1, lambda_nm, sx, sy);
     stop_sd = lens.surfaces[stop_index].semi_diameter;
