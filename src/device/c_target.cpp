@@ -70,10 +70,21 @@ CTargetLibrary::CTargetLibrary(const CompiledLens& lens, const CTargetOptions& o
     dlclose(handle_);
     throw Error(library, "the compiled C target has no polyopt_lens_trace_rays");
   }
+  sample_rays_ = dlsym(handle_, "polyopt_lens_sample_rays");  // absent without a stop
 }
 
 CTargetLibrary::~CTargetLibrary() {
   if (handle_) dlclose(handle_);
+}
+
+void CTargetLibrary::sample_rays_raw(const void* points, void* out, int n_points, double stop_scale) const {
+  if (!sample_rays_) throw Error("C target", "the lens has no aperture stop, so no polyopt_lens_sample_rays");
+  if (double_precision_)
+    reinterpret_cast<void (*)(const double*, double*, int, double)>(sample_rays_)(
+        static_cast<const double*>(points), static_cast<double*>(out), n_points, stop_scale);
+  else
+    reinterpret_cast<void (*)(const float*, float*, int, float)>(sample_rays_)(
+        static_cast<const float*>(points), static_cast<float*>(out), n_points, static_cast<float>(stop_scale));
 }
 
 void CTargetLibrary::trace_rays_raw(const void* rays_in, void* rays_out, int n_rays) const {

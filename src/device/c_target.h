@@ -36,10 +36,17 @@ class CTargetLibrary {
   /// The rays through PREFIX_trace_rays, converted to and from the real type; a blocked ray has
   /// reason BlockReason::miss (the generated code says only whether a ray passes).
   std::vector<TraceResult> trace(const std::vector<RayIn>& rays) const;
+  /// Whether the lens has PREFIX_sample_rays (it has when it has an aperture stop).
+  bool has_sampling() const { return sample_rays_ != nullptr; }
+  /// The generated PREFIX_sample_rays on buffers of the library's real type: 5 reals per point
+  /// in (sensor x, y, stop u, v, lambda_nm), 7 out (ray x, y, dx, dy, weight, status,
+  /// iterations); stop_scale in (0, 1].
+  void sample_rays_raw(const void* points, void* out, int n_points, double stop_scale) const;
 
  private:
   void* handle_ = nullptr;
   void (*trace_rays_)(const void*, void*, int) = nullptr;
+  void* sample_rays_ = nullptr;  // void (*)(const REAL*, REAL*, int, REAL), REAL float or double
   bool double_precision_ = false;
 };
 

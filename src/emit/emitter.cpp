@@ -43,13 +43,6 @@ std::size_t nonzero_terms(const SparsePoly& p) {
   return n;
 }
 
-/// `pattern` with every "{P}" replaced by the upper-case prefix.
-std::string with_prefix(std::string pattern, const std::string& P) {
-  for (std::size_t at = pattern.find("{P}"); at != std::string::npos; at = pattern.find("{P}", at + P.size()))
-    pattern.replace(at, 3, P);
-  return pattern;
-}
-
 /// Everything one file of generated code needs to know, and its text.
 struct Generator {
   const CompiledLens& lens;
@@ -67,7 +60,7 @@ struct Generator {
     out += s;
     out += '\n';
   }
-  std::string restrict_pointer() const { return with_prefix(spelling.restrict_pointer, P); }
+  std::string restrict_pointer() const { return restrict_of(spelling, P); }
   std::string trace_signature() const {
     return fmt::format("int {}_trace(const {} in[5], {} out[4], {}* transmittance)", p, R, R, R);
   }
@@ -344,8 +337,7 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.line("");
       g.trace_function();
       g.batch_function();
-      // Aperture sampling (docs/sampling.md); OpenCL only so far: docs/targets.md has the hook.
-      return {{".cl", g.out + emit_sampling_opencl(lens, prefix, g.P)}};
+      return {{".cl", g.out + emit_sampling(lens, spelling, prefix, g.P)}};
     case Target::cuda:
       g.line("#pragma once");
       g.line("#include <math.h>");
@@ -354,7 +346,7 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.line("");
       g.trace_function();
       g.batch_function();
-      return {{".cuh", g.out}};
+      return {{".cuh", g.out + emit_sampling(lens, spelling, prefix, g.P)}};
     case Target::c: {
       // The header: the types and declarations; the source: the same code as the other targets.
       const std::string guard = g.P + "_POLYOPT_H";
@@ -376,6 +368,7 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.line("#endif");
       g.line(g.trace_signature() + ";");
       g.line(g.batch_signature() + ";");
+      g.out += sampling_declarations(lens, spelling, prefix, g.P);
       g.line("#ifdef __cplusplus");
       g.line("}");
       g.line("#endif");
@@ -391,7 +384,7 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.line("");
       g.trace_function();
       g.batch_function();
-      return {header, {".c", g.out}};
+      return {header, {".c", g.out + emit_sampling(lens, spelling, prefix, g.P)}};
     }
   }
   return {};

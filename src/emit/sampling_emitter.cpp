@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "compile/sampling.h"
+#include "emit/spelling.h"
 
 namespace polyopt {
 namespace {
@@ -40,6 +41,31 @@ std::string power_sum(const SparsePoly &p, const std::string &macro) {
 
 std::string emit_sampling_opencl(const CompiledLens &lens, const std::string &p,
                                  const std::string &P) {
+  return emit_sampling(lens, spelling_of(Target::opencl), p, P);
+}
+
+std::string sampling_declarations(const CompiledLens &lens,
+                                  const Spelling &spelling,
+                                  const std::string &p, const std::string &P) {
+  bool has_stop = false;
+  for (const Aperture &a : lens.apertures)
+    has_stop = has_stop || a.stop;
+  if (!has_stop)
+    return "";
+  const std::string R = P + "_REAL", restrict = restrict_of(spelling, P);
+  return fmt::format(
+      "int {0}_sample_aperture_status(const {1} sensor[2], const {1} stop[2], "
+      "{1} lambda_nm, {1} stop_scale,\n"
+      "                              {1} ray[4], {1}* weight, int* iterations);\n"
+      "int {0}_sample_aperture(const {1} sensor[2], const {1} stop[2], {1} "
+      "lambda_nm, {1} ray[4], {1}* weight);\n"
+      "{2} {0}_sample_rays(const {1}* {3}points, {1}* {3}out, int n_rays, {1} "
+      "stop_scale);\n",
+      p, R, spelling.batch_head, restrict);
+}
+
+std::string emit_sampling(const CompiledLens &lens, const Spelling &spelling,
+                          const std::string &p, const std::string &P) {
   int stop = -1;
   for (std::size_t a = 0; a < lens.apertures.size(); ++a)
     if (lens.apertures[a].stop)
@@ -96,9 +122,9 @@ std::string emit_sampling_opencl(const CompiledLens &lens, const std::string &p,
   line(fmt::format("// f[k] and df[k][v] = d f[k] / d input v (v = 0..3) for "
                    "the {} polynomials Newton uses.",
                    n_polys));
-  line(fmt::format("static inline void {}_sample_system(const {} in[5], {} "
+  line(fmt::format("{} void {}_sample_system(const {} in[5], {} "
                    "f[{}], {} df[{}][4]) {{",
-                   p, R, R, n_polys, R, n_polys));
+                   spelling.helper, p, R, R, n_polys, R, n_polys));
   line(fmt::format("  {} pw[5][{}];", R, degree + 1));
   line(fmt::format("  for (int v = 0; v < 5; ++v) pw[v][0] = {};", L(1.0)));
   line("  for (int v = 0; v < 4; ++v) pw[v][1] = in[v];");
@@ -120,9 +146,9 @@ std::string emit_sampling_opencl(const CompiledLens &lens, const std::string &p,
   // Gaussian elimination with partial pivoting.
   line("// Solves a x = b in place (n <= 4, b becomes x); 0 when a is "
        "singular. *det = det a.");
-  line(fmt::format("static inline int {}_sample_solve(int n, {} a[4][4], {} "
+  line(fmt::format("{} int {}_sample_solve(int n, {} a[4][4], {} "
                    "b[4], {}* det) {{",
-                   p, R, R, R));
+                   spelling.helper, p, R, R, R));
   line(fmt::format("  *det = {};", L(1.0)));
   line("  for (int c = 0; c < n; ++c) {");
   line("    int best = c;");
@@ -156,9 +182,9 @@ std::string emit_sampling_opencl(const CompiledLens &lens, const std::string &p,
   const int sx = forward ? 4 : 0; // index of the stop x polynomial
   line("// The residual (sensor position - target, stop position - target) and "
        "its Jacobian at z.");
-  line(fmt::format("static inline void {}_sample_residual(const {} z[4], const "
+  line(fmt::format("{} void {}_sample_residual(const {} z[4], const "
                    "{} sensor[2], const {} target[2], {} in[5],",
-                   p, R, R, R, R));
+                   spelling.helper, p, R, R, R, R));
   line(fmt::format("                                      {} F[4], {} J[4][4], "
                    "{} f[{}], {} df[{}][4]) {{",
                    R, R, R, n_polys, R, n_polys));
@@ -186,8 +212,8 @@ std::string emit_sampling_opencl(const CompiledLens &lens, const std::string &p,
   line("}");
   line("");
 
-  line(fmt::format("static inline {} {}_sample_merit(const {} F[4]) {{", R, p,
-                   R));
+  line(fmt::format("{} {} {}_sample_merit(const {} F[4]) {{", spelling.helper, R,
+                   p, R));
   line(fmt::format("  {} s = {};", R, L(0.0)));
   line(fmt::format("  for (int k = 0; k < {}; ++k) s += F[k] * F[k];", n));
   line("  return s;");
@@ -195,9 +221,11 @@ std::string emit_sampling_opencl(const CompiledLens &lens, const std::string &p,
   line("");
 
   // The solver.
-  line(fmt::format("int {}_sample_aperture_status(const {} sensor[2], const {} "
+  const std::string entry =
+      *spelling.entry ? std::string(spelling.entry) + " " : std::string();
+  line(fmt::format("{}int {}_sample_aperture_status(const {} sensor[2], const {} "
                    "stop[2], {} lambda_nm, {} stop_scale,",
-                   p, R, R, R, R));
+                   entry, p, R, R, R, R));
   line(fmt::format("                              {} ray[4], {}* weight, int* "
                    "iterations) {{",
                    R, R));
@@ -329,39 +357,49 @@ std::string emit_sampling_opencl(const CompiledLens &lens, const std::string &p,
   line("  return 0;");
   line("}");
   line("");
-  line(fmt::format("int {}_sample_aperture(const {} sensor[2], const {} "
+  line(fmt::format("{}int {}_sample_aperture(const {} sensor[2], const {} "
                    "stop[2], {} lambda_nm, {} ray[4], {}* weight) {{",
-                   p, R, R, R, R, R));
+                   entry, p, R, R, R, R, R));
   line("  int iterations;");
   line(fmt::format("  return {}_sample_aperture_status(sensor, stop, "
                    "lambda_nm, {}, ray, weight, &iterations) == 0;",
                    p, L(1.0)));
   line("}");
   line("");
-  line("// One work item per point: 5 reals in (sensor x, y, stop u, v, "
-       "lambda_nm), 7 out (x, y, dx, dy,");
+  // The batch entry, spelled per target like PREFIX_trace_rays (emit/spelling.h).
+  const bool loops = spelling.target == Target::c;
+  const std::string in = loops ? "    " : "  ";
+  const std::string space = spelling.buffer_space,
+                    restrict = restrict_of(spelling, P);
+  line(fmt::format("// One {} per point: 5 reals in (sensor x, y, stop u, v, "
+                   "lambda_nm), 7 out (x, y, dx, dy,",
+                   spelling.target == Target::opencl ? "work item"
+                   : loops                          ? "iteration"
+                                                    : "thread"));
   line("// weight, status, iterations). stop_scale = design f-number / wanted "
        "f-number, in (0, 1].");
-  line(fmt::format("__kernel void {}_sample_rays(__global const {}* points, "
-                   "__global {}* out, int n, {} stop_scale) {{",
-                   p, R, R, R));
-  line("  const size_t i = get_global_id(0);");
-  line("  if (n <= 0 || i >= (size_t)n) return;");
+  line(fmt::format("{} {}_sample_rays({}const {}* {}points, {}{}* {}out, int "
+                   "n_rays, {} stop_scale) {{",
+                   spelling.batch_head, p, space, R, restrict, space, R,
+                   restrict, R));
+  line(spelling.batch_index);
   line(fmt::format(
-      "  const {} sensor[2] = {{points[5 * i], points[5 * i + 1]}};", R));
+      "{}const {} sensor[2] = {{points[5 * i], points[5 * i + 1]}};", in, R));
   line(fmt::format(
-      "  const {} stop[2] = {{points[5 * i + 2], points[5 * i + 3]}};", R));
-  line(fmt::format("  {} ray[4], weight;", R));
-  line("  int iterations;");
+      "{}const {} stop[2] = {{points[5 * i + 2], points[5 * i + 3]}};", in, R));
+  line(fmt::format("{}{} ray[4], weight;", in, R));
+  line(in + "int iterations;");
   line(fmt::format(
-      "  const int status = {}_sample_aperture_status(sensor, stop, points[5 * "
+      "{}const int status = {}_sample_aperture_status(sensor, stop, points[5 * "
       "i + 4], stop_scale, ray, &weight, &iterations);",
-      p));
-  line(fmt::format("  __global {}* o = out + 7 * i;", R));
-  line("  for (int k = 0; k < 4; ++k) o[k] = ray[k];");
-  line("  o[4] = weight;");
-  line(fmt::format("  o[5] = ({})status;", R));
-  line(fmt::format("  o[6] = ({})iterations;", R));
+      in, p));
+  line(fmt::format("{}{}{}* o = out + 7 * i;", in, space, R));
+  line(in + "for (int k = 0; k < 4; ++k) o[k] = ray[k];");
+  line(in + "o[4] = weight;");
+  line(fmt::format("{}o[5] = ({})status;", in, R));
+  line(fmt::format("{}o[6] = ({})iterations;", in, R));
+  if (*spelling.batch_close)
+    line(spelling.batch_close);
   line("}");
   return out;
 }

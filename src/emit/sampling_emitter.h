@@ -1,14 +1,13 @@
 // Aperture sampling in generated code (docs/sampling.md): the derivative
 // polynomials of the ray map and the stop position, a damped Newton solver and
-// the weight, as C text for the emitted OpenCL source. Kept apart from
-// opencl_emitter.cpp, and written only with the emitted file's real-type and
-// literal macros (PU_REAL, PU_LITERAL) and plain C, so other targets can reuse
-// it.
+// the weight, as generated code for every target (OpenCL C, CUDA, C99),
+// spelled through the table of emit/spelling.h like PREFIX_trace.
 #pragma once
 
 #include <string>
 
 #include "compile/compiler.h"
+#include "emit/spelling.h"
 
 namespace polyopt {
 
@@ -33,8 +32,17 @@ namespace polyopt {
 ///     points: 5 reals (sensor x, y, stop u, v, lambda_nm), out: 7 (ray x, y,
 ///     dx, dy, weight, status, iterations).
 /// Without a stop it returns a comment saying so.
+std::string emit_sampling(const CompiledLens &lens, const Spelling &spelling,
+                          const std::string &prefix, const std::string &macro);
+/// The same for OpenCL C.
 std::string emit_sampling_opencl(const CompiledLens &lens,
                                  const std::string &prefix,
                                  const std::string &macro);
+/// The declarations of the sampling entry points, for the C target's header
+/// ("" without a stop).
+std::string sampling_declarations(const CompiledLens &lens,
+                                  const Spelling &spelling,
+                                  const std::string &prefix,
+                                  const std::string &macro);
 
 } // namespace polyopt

@@ -35,6 +35,13 @@ const Spelling& spelling_of(Target target) {
   return kSpellings[0];
 }
 
+std::string restrict_of(const Spelling& spelling, const std::string& P) {
+  std::string pattern = spelling.restrict_pointer;
+  for (std::size_t at = pattern.find("{P}"); at != std::string::npos; at = pattern.find("{P}", at + P.size()))
+    pattern.replace(at, 3, P);
+  return pattern;
+}
+
 Target parse_target(const std::string& name, const std::string& where) {
   std::vector<std::string> names;
   for (const Spelling& s : kSpellings) {

@@ -39,6 +39,8 @@ struct Spelling {
 
 /// The table's row for `target`.
 const Spelling& spelling_of(Target target);
+/// The target's restrict_pointer with "{P}" replaced by the upper-case prefix `P`.
+std::string restrict_of(const Spelling& spelling, const std::string& P);
 /// "opencl", "cuda" or "c" (case as given); throws Error naming `where` and the value otherwise,
 /// with "did you mean".
 Target parse_target(const std::string& name, const std::string& where);

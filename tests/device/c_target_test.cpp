@@ -13,6 +13,7 @@
 #include "compile/evaluator.h"
 #include "compile/prescription.h"
 #include "compile/ray_set.h"
+#include "compile/sampling.h"
 
 namespace polyopt {
 namespace {
@@ -92,6 +93,53 @@ TEST_CASE("c target: compiled by the system C compiler, it agrees with the CPU e
         CHECK(a.max_direction < 5e-7);
         CHECK(a.max_transmittance < 1e-6);
       }
+    }
+  }
+}
+
+// Aperture sampling reaches the C target through the same spelling table: the generated
+// PREFIX_sample_rays, in double, finds the rays and weights the library's ApertureSampler finds,
+// for a Taylor system and for a fit in its pupil and angle variables.
+TEST_CASE("c target: PREFIX_sample_rays agrees with the library's aperture sampling", "[targets][cc][sampling]") {
+  for (bool fit : {false, true}) {
+    const Lens lens = lens_file(fit ? "wide_angle_28mm.json" : "double_gauss_50mm.json");
+    CompileOptions o;
+    o.degree = fit ? 7 : 5;
+    o.fit = fit;
+    o.train_rays = 4000;
+    const CompiledLens c = compile_lens(lens, o);
+    REQUIRE(c.input.pupil_angle == fit);
+    CTargetOptions to;
+    to.double_precision = true;
+    to.flags = "-O1";
+    const CTargetLibrary library(c, to);
+    REQUIRE(library.has_sampling());
+    const ApertureSampler sampler(c);
+    std::vector<double> points, out;
+    for (double sx : {0.0, 6.0, 12.0})
+      for (double sy : {0.0, -5.0})
+        for (double u : {0.0, 0.5, -0.95})
+          for (double v : {0.0, 0.3})
+            points.insert(points.end(), {sx, sy, u, v, c.wavelength_nm});
+    const int n = static_cast<int>(points.size() / 5);
+    out.resize(7 * static_cast<std::size_t>(n));
+    for (double stop_scale : {1.0, 0.5}) {
+      library.sample_rays_raw(points.data(), out.data(), n, stop_scale);
+      int converged = 0;
+      for (int i = 0; i < n; ++i) {
+        const double* p = &points[5 * static_cast<std::size_t>(i)];
+        const double* got = &out[7 * static_cast<std::size_t>(i)];
+        const double sensor[2] = {p[0], p[1]}, stop[2] = {p[2], p[3]};
+        const ApertureSample ref = sampler.sample(sensor, stop, p[4], stop_scale);
+        INFO((fit ? "fit" : "taylor") << ", point " << i << " (" << p[0] << ", " << p[1] << "; " << p[2] << ", " << p[3]
+                                      << "), stop scale " << stop_scale << ": status " << got[5]);
+        CHECK((got[5] == 0) == ref.valid);
+        if (got[5] != 0 || !ref.valid) continue;
+        ++converged;
+        for (int k = 0; k < 4; ++k) CHECK(got[k] == Approx(ref.ray[k]).margin(1e-7));
+        CHECK(got[4] == Approx(ref.weight).epsilon(1e-6));
+      }
+      CHECK(converged > n / 3);
     }
   }
 }
