@@ -41,15 +41,15 @@
 
 #define POLYOPT_BLOB_VERSION 3u
 #define POLYOPT_BLOB_BYTE_ORDER_MARK 0x01020304u
-#define POLYOPT_BLOB_HEADER_SIZE 68u   /* fixed header, before the name */
-#define POLYOPT_BLOB_CHECKSUM_SIZE 8u  /* FNV-1a 64 at the end */
+#define POLYOPT_BLOB_HEADER_SIZE 68u  /* fixed header, before the name */
+#define POLYOPT_BLOB_CHECKSUM_SIZE 8u /* FNV-1a 64 at the end */
 #define POLYOPT_BLOB_MAX_DEGREE 15
 #define POLYOPT_BLOB_FLAG_REVERSE 0x1u
 #define POLYOPT_BLOB_FLAG_LAMBERT 0x2u
-#define POLYOPT_BLOB_FLAG_FITTED 0x4u   /* fitted polynomials: the domain follows the apertures */
-#define POLYOPT_BLOB_FLAG_PUPIL_ANGLE 0x8u  /* polynomials of the pupil and angle variables: z follows */
+#define POLYOPT_BLOB_FLAG_FITTED 0x4u      /* fitted polynomials: the domain follows the apertures */
+#define POLYOPT_BLOB_FLAG_PUPIL_ANGLE 0x8u /* polynomials of the pupil and angle variables: z follows */
 #define POLYOPT_BLOB_APERTURE_FLAG_STOP 0x1u
-#define POLYOPT_BLOB_MESSAGE_SIZE 256  /* enough for every message */
+#define POLYOPT_BLOB_MESSAGE_SIZE 256 /* enough for every message */
 
 #ifdef __cplusplus
 extern "C" {
@@ -58,13 +58,13 @@ extern "C" {
 /* Status codes of polyopt_blob_read. */
 enum polyopt_blob_status {
   POLYOPT_BLOB_OK = 0,
-  POLYOPT_BLOB_BAD_MAGIC = 1,       /* not a polyopt blob */
-  POLYOPT_BLOB_BAD_VERSION = 2,     /* a format version this reader does not know */
-  POLYOPT_BLOB_BAD_BYTE_ORDER = 3,  /* byte-order mark other than little-endian */
-  POLYOPT_BLOB_TRUNCATED = 4,       /* fewer bytes than the header announces */
-  POLYOPT_BLOB_BAD_LENGTH = 5,      /* more bytes than announced, or an impossible length */
-  POLYOPT_BLOB_BAD_CHECKSUM = 6,    /* the file is damaged */
-  POLYOPT_BLOB_BAD_CONTENT = 7,     /* a count or value out of range */
+  POLYOPT_BLOB_BAD_MAGIC = 1,      /* not a polyopt blob */
+  POLYOPT_BLOB_BAD_VERSION = 2,    /* a format version this reader does not know */
+  POLYOPT_BLOB_BAD_BYTE_ORDER = 3, /* byte-order mark other than little-endian */
+  POLYOPT_BLOB_TRUNCATED = 4,      /* fewer bytes than the header announces */
+  POLYOPT_BLOB_BAD_LENGTH = 5,     /* more bytes than announced, or an impossible length */
+  POLYOPT_BLOB_BAD_CHECKSUM = 6,   /* the file is damaged */
+  POLYOPT_BLOB_BAD_CONTENT = 7,    /* a count or value out of range */
   POLYOPT_BLOB_OUT_OF_MEMORY = 8
 };
 
@@ -77,9 +77,9 @@ typedef struct polyopt_blob_poly {
 
 /* One aperture test: the ray's position (x, y) on a surface must satisfy x^2 + y^2 <= radius^2. */
 typedef struct polyopt_blob_aperture {
-  uint32_t surface;  /* index in the prescription (in traced order) */
-  int stop;          /* 1: the aperture stop, 0: a rim */
-  double radius;     /* mm, > 0 */
+  uint32_t surface; /* index in the prescription (in traced order) */
+  int stop;         /* 1: the aperture stop, 0: a rim */
+  double radius;    /* mm, > 0 */
   polyopt_blob_poly x, y;
 } polyopt_blob_aperture;
 
@@ -107,7 +107,7 @@ typedef struct polyopt_blob {
    * them themselves. */
   int pupil_angle;
   double pupil_mm;
-  void* storage;             /* the one allocation behind every array; see polyopt_blob_free */
+  void* storage; /* the one allocation behind every array; see polyopt_blob_free */
 } polyopt_blob;
 
 /* Validates and decodes `size` bytes at `data` into `blob`. On failure returns a status other
@@ -151,9 +151,9 @@ POLYOPT_BLOB_DEF double polyopt_blob_poly_eval_gradient(const polyopt_blob_poly*
  * estimate the sensor irradiance. Returns 0 when a ray was found that passes (ray, weight,
  * iterations set), 1 when Newton does not converge, 2 when the ray found is blocked by an
  * aperture, 3 on bad input or a blob without an aperture stop; then ray[] is NaN, weight 0. */
-POLYOPT_BLOB_DEF int polyopt_blob_sample_aperture(const polyopt_blob* blob, const double sensor[2], const double stop[2],
-                                                  double lambda_nm, double stop_scale, double ray[4], double* weight,
-                                                  int* iterations);
+POLYOPT_BLOB_DEF int polyopt_blob_sample_aperture(const polyopt_blob* blob, const double sensor[2],
+                                                  const double stop[2], double lambda_nm, double stop_scale,
+                                                  double ray[4], double* weight, int* iterations);
 
 #ifdef __cplusplus
 }
@@ -183,13 +183,13 @@ typedef struct polyopt_blob__reader {
   const unsigned char* bytes;
   size_t pos, end;
   int num_vars, degree;
-  int fitted;             /* the domain follows the apertures */
-  int pupil_angle;        /* the pupil distance follows the domain */
+  int fitted;      /* the domain follows the apertures */
+  int pupil_angle; /* the pupil distance follows the domain */
   int fill;
   char* message;
   size_t message_size;
-  unsigned char* seen;    /* bitmap of exponent keys, for repeated terms (first pass) */
-  size_t total_terms;     /* counted by the first pass */
+  unsigned char* seen; /* bitmap of exponent keys, for repeated terms (first pass) */
+  size_t total_terms;  /* counted by the first pass */
   double* next_coefficient;
   uint8_t* next_exponent;
 } polyopt_blob__reader;
@@ -259,9 +259,8 @@ static int polyopt_blob__read_poly(polyopt_blob__reader* r, const char* what, po
   if (status != POLYOPT_BLOB_OK) return status;
   remaining = r->end - r->pos;
   if (n > remaining / (8 + nv))
-    return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT,
-                              "%s: term count %lu does not fit in the remaining %lu bytes", what, (unsigned long)n,
-                              (unsigned long)remaining);
+    return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%s: term count %lu does not fit in the remaining %lu bytes",
+                              what, (unsigned long)n, (unsigned long)remaining);
   coefficients = r->bytes + r->pos;
   exponents = coefficients + (size_t)n * 8;
   r->pos += (size_t)n * (8 + nv);
@@ -282,9 +281,8 @@ static int polyopt_blob__read_poly(polyopt_blob__reader* r, const char* what, po
         key = (key << 4) | (e[v] & 15u);
       }
       if (sum > (unsigned)r->degree)
-        return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT,
-                                  "%s term %lu: exponents sum to %u, above the degree %d", what, (unsigned long)t,
-                                  sum, r->degree);
+        return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%s term %lu: exponents sum to %u, above the degree %d",
+                                  what, (unsigned long)t, sum, r->degree);
       if (r->seen[key >> 3] & (1u << (key & 7u)))
         return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%s term %lu: repeats the exponents of an earlier term",
                                   what, (unsigned long)t);
@@ -481,9 +479,9 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT, "output direction %g is neither 1 nor -1", output_dir);
   /* An aperture takes at least 24 bytes (surface, flags, radius, two term counts). */
   if (num_apertures > (size - POLYOPT_BLOB_HEADER_SIZE - POLYOPT_BLOB_CHECKSUM_SIZE) / 24)
-    return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT, "aperture count %lu does not fit in the %lu bytes of content",
-                              (unsigned long)num_apertures,
-                              (unsigned long)(size - POLYOPT_BLOB_HEADER_SIZE - POLYOPT_BLOB_CHECKSUM_SIZE));
+    return polyopt_blob__fail(
+        &r, POLYOPT_BLOB_BAD_CONTENT, "aperture count %lu does not fit in the %lu bytes of content",
+        (unsigned long)num_apertures, (unsigned long)(size - POLYOPT_BLOB_HEADER_SIZE - POLYOPT_BLOB_CHECKSUM_SIZE));
 
   /* First pass: validate the content and count what it needs. */
   r.num_vars = (int)num_vars;
@@ -510,8 +508,8 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
   name_offset = exponent_offset + r.total_terms * num_vars;
   total = name_offset + polyopt_blob__u32(p + 64) + 1;
   storage = (unsigned char*)malloc(total);
-  if (!storage) return polyopt_blob__fail(&r, POLYOPT_BLOB_OUT_OF_MEMORY, "out of memory (%lu bytes)",
-                                          (unsigned long)total);
+  if (!storage)
+    return polyopt_blob__fail(&r, POLYOPT_BLOB_OUT_OF_MEMORY, "out of memory (%lu bytes)", (unsigned long)total);
 
   /* Second pass: store. */
   memset(blob, 0, sizeof *blob);
@@ -709,12 +707,12 @@ static void polyopt_blob__sample_residual(const polyopt_blob* blob, const polyop
   for (v = 0; v < n; ++v) j[row + 1][v] = g[v + first];
 }
 
-POLYOPT_BLOB_DEF int polyopt_blob_sample_aperture(const polyopt_blob* blob, const double sensor[2], const double stop[2],
-                                                  double lambda_nm, double stop_scale, double ray[4], double* weight,
-                                                  int* iterations) {
+POLYOPT_BLOB_DEF int polyopt_blob_sample_aperture(const polyopt_blob* blob, const double sensor[2],
+                                                  const double stop[2], double lambda_nm, double stop_scale,
+                                                  double ray[4], double* weight, int* iterations) {
   const polyopt_blob_aperture* ap = NULL;
   const int n = blob->reverse ? 2 : 4, di = blob->reverse ? 0 : 2; /* di: where dx, dy are among z */
-  const double tolerance = 1e-8;                                    /* mm, on every residual */
+  const double tolerance = 1e-8;                                   /* mm, on every residual */
   double z[4] = {0, 0, 0, 0}, x[5], f[4], j[4][4], kd[2][4], target[2], radius, det, merit;
   double traced[4], t, in[5];
   uint32_t a;
@@ -745,8 +743,10 @@ POLYOPT_BLOB_DEF int polyopt_blob_sample_aperture(const polyopt_blob* blob, cons
     double worst = 0, step[4], alpha = 1;
     int accepted = 0, halving;
     for (k = 0; k < n; ++k) {
-      if (!isfinite(f[k])) worst = (double)NAN;
-      else if (fabs(f[k]) > worst) worst = fabs(f[k]);
+      if (!isfinite(f[k]))
+        worst = (double)NAN;
+      else if (fabs(f[k]) > worst)
+        worst = fabs(f[k]);
     }
     if (!isfinite(worst)) break;
     if (worst < tolerance) {

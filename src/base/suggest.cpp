@@ -12,8 +12,8 @@ int edit_distance(const std::string& a, const std::string& b) {
     int diagonal = row[0];
     row[0] = static_cast<int>(i);
     for (std::size_t j = 1; j <= b.size(); ++j) {
-      const bool same = std::tolower(static_cast<unsigned char>(a[i - 1])) ==
-                        std::tolower(static_cast<unsigned char>(b[j - 1]));
+      const bool same =
+          std::tolower(static_cast<unsigned char>(a[i - 1])) == std::tolower(static_cast<unsigned char>(b[j - 1]));
       const int next = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (same ? 0 : 1)});
       diagonal = row[j];
       row[j] = next;
@@ -31,8 +31,7 @@ std::vector<std::string> nearest_names(const std::string& name, const std::vecto
     const int d = edit_distance(name, candidate);
     if (d <= limit) scored.emplace_back(d, candidate);
   }
-  std::stable_sort(scored.begin(), scored.end(),
-                   [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::stable_sort(scored.begin(), scored.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
   std::vector<std::string> out;
   for (const auto& [d, candidate] : scored) {
     if (out.size() == max_count) break;
@@ -41,8 +40,7 @@ std::vector<std::string> nearest_names(const std::string& name, const std::vecto
   return out;
 }
 
-std::string did_you_mean(const std::string& name, const std::vector<std::string>& candidates,
-                         std::size_t max_count) {
+std::string did_you_mean(const std::string& name, const std::vector<std::string>& candidates, std::size_t max_count) {
   return did_you_mean(nearest_names(name, candidates, max_count));
 }
 

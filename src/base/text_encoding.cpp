@@ -37,7 +37,8 @@ bool valid_utf8(const std::string& s) {
 
 std::string decode_text(const std::string& bytes) {
   std::string out;
-  if (bytes.size() >= 2 && static_cast<unsigned char>(bytes[0]) == 0xFF && static_cast<unsigned char>(bytes[1]) == 0xFE) {
+  if (bytes.size() >= 2 && static_cast<unsigned char>(bytes[0]) == 0xFF &&
+      static_cast<unsigned char>(bytes[1]) == 0xFE) {
     // UTF-16 LE, surrogate pairs included.
     for (std::size_t i = 2; i + 1 < bytes.size(); i += 2) {
       unsigned code = static_cast<unsigned char>(bytes[i]) | (static_cast<unsigned char>(bytes[i + 1]) << 8);
@@ -54,8 +55,7 @@ std::string decode_text(const std::string& bytes) {
   }
   // A UTF-8 mark is dropped; bytes that are still not UTF-8 after it are ISO-8859-1, so that
   // what comes out is always valid UTF-8.
-  const std::string rest =
-      bytes.size() >= 3 && bytes.compare(0, 3, "\xEF\xBB\xBF") == 0 ? bytes.substr(3) : bytes;
+  const std::string rest = bytes.size() >= 3 && bytes.compare(0, 3, "\xEF\xBB\xBF") == 0 ? bytes.substr(3) : bytes;
   if (valid_utf8(rest)) return rest;
   for (const char ch : rest) append_utf8(out, static_cast<unsigned char>(ch));  // ISO-8859-1
   return out;

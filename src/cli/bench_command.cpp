@@ -66,7 +66,8 @@ struct BenchCommand final : Command {
     const bool on_opencl = std::count(chosen.begin(), chosen.end(), Target::opencl) > 0;
     const bool on_c = std::count(chosen.begin(), chosen.end(), Target::c) > 0;
     const Lens lens = load_lens(lens_path);
-    if (rays < 1 || rays > 100000000) throw Error("--rays", fmt::format("must be between 1 and 100000000, got {}", rays));
+    if (rays < 1 || rays > 100000000)
+      throw Error("--rays", fmt::format("must be between 1 and 100000000, got {}", rays));
     if (repeat < 1 || repeat > 1000) throw Error("--repeat", fmt::format("must be between 1 and 1000, got {}", repeat));
     if (max_degree < 3 || max_degree > kMaxDegree)
       throw Error("--max-degree", fmt::format("must be between 3 and {}, got {}", kMaxDegree, max_degree));
@@ -122,18 +123,22 @@ struct BenchCommand final : Command {
           transfer_ms.push_back(t.upload_ms + t.download_ms);
         }
         const double k = median(kernel_ms);
-        return json{{"rays_per_second", batch.size() / (k / 1000.0)}, {"kernel_ms", k},
-                    {"transfer_ms", median(transfer_ms)}, {"build_ms", first.build_ms}};
+        return json{{"rays_per_second", batch.size() / (k / 1000.0)},
+                    {"kernel_ms", k},
+                    {"transfer_ms", median(transfer_ms)},
+                    {"build_ms", first.build_ms}};
       };
       exact = device_rate([&](DeviceTimings* t) { trace_exact_device(context, reference.lens, batch, to, false, t); });
-      exact_float = device_rate([&](DeviceTimings* t) { trace_exact_device(context, reference.lens, batch, to, true, t); });
+      exact_float =
+          device_rate([&](DeviceTimings* t) { trace_exact_device(context, reference.lens, batch, to, true, t); });
       poly = device_rate([&](DeviceTimings* t) { trace_polynomial_device(context, c, batch, false, t); });
       j["device"] = context.info().to_string();
       j["exact_kernel_double"] = exact;
       j["exact_kernel_float"] = exact_float;
       j["polynomial_kernel_float"] = poly;
       j["speedup_vs_exact_double"] = poly["rays_per_second"].get<double>() / exact["rays_per_second"].get<double>();
-      j["speedup_vs_exact_float"] = poly["rays_per_second"].get<double>() / exact_float["rays_per_second"].get<double>();
+      j["speedup_vs_exact_float"] =
+          poly["rays_per_second"].get<double>() / exact_float["rays_per_second"].get<double>();
     }
 
     // The library's CPU evaluation, one thread.
@@ -151,7 +156,9 @@ struct BenchCommand final : Command {
     const double t0 = thread_cpu_ms();
     for (std::size_t i = 0; i < exact_cpu_rays; ++i) out[i] = trace_exact(reference.lens, batch[i], to);
     const double exact_cpu = thread_cpu_ms() - t0;
-    j["cpu_evaluate"] = {{"rays_per_second", batch.size() / (cpu / 1000.0)}, {"ms", cpu}, {"threads", 1},
+    j["cpu_evaluate"] = {{"rays_per_second", batch.size() / (cpu / 1000.0)},
+                         {"ms", cpu},
+                         {"threads", 1},
                          {"monomials", evaluator.num_monomials()}};
     j["cpu_exact_tracer"] = {{"rays_per_second", exact_cpu_rays / (exact_cpu / 1000.0)}, {"threads", 1}};
     if (on_c) {
@@ -174,8 +181,11 @@ struct BenchCommand final : Command {
         c_ms.push_back(thread_cpu_ms() - t0c);
       }
       const double ms = median(c_ms);
-      j["c_target_float"] = {{"rays_per_second", batch.size() / (ms / 1000.0)}, {"ms", ms}, {"threads", 1},
-                             {"build_ms", build_ms}, {"flags", c_options.flags}};
+      j["c_target_float"] = {{"rays_per_second", batch.size() / (ms / 1000.0)},
+                             {"ms", ms},
+                             {"threads", 1},
+                             {"build_ms", build_ms},
+                             {"flags", c_options.flags}};
     }
     if (as_json) {
       std::cout << j.dump(2) << "\n";
@@ -202,7 +212,8 @@ struct BenchCommand final : Command {
                  j["speedup_vs_exact_double"].get<double>(), j["speedup_vs_exact_float"].get<double>());
     }
     fmt::print("  CPU, one thread (per second of its CPU time): evaluate {:.3g} rays/s, exact tracer {:.3g} rays/s\n",
-               j["cpu_evaluate"]["rays_per_second"].get<double>(), j["cpu_exact_tracer"]["rays_per_second"].get<double>());
+               j["cpu_evaluate"]["rays_per_second"].get<double>(),
+               j["cpu_exact_tracer"]["rays_per_second"].get<double>());
     if (on_c)
       fmt::print("  C target, float, {} (one thread, per second of its CPU time): {:.3g} rays/s (built in {:.0f} ms)\n",
                  j["c_target_float"]["flags"].get<std::string>(), j["c_target_float"]["rays_per_second"].get<double>(),

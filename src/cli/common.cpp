@@ -31,7 +31,8 @@ void CompileFlags::add(CLI::App* app, bool all) {
   app->add_flag("--spectral", spectral, "Wavelength as fifth variable (expanded in lambda - lambda0)");
   app->add_flag("--reverse", reverse, "Image -> object (rays start on the sensor)");
   app->add_flag("--lambert", lambert, "Multiply the transmittance by the cosine at the image plane");
-  app->add_option("--focus", focus, "'auto': put the image plane at the paraxial focus")->check(CLI::IsMember({"auto"}));
+  app->add_option("--focus", focus, "'auto': put the image plane at the paraxial focus")
+      ->check(CLI::IsMember({"auto"}));
   app->add_flag("--prune-apertures", prune_apertures,
                 "Keep only the apertures that ever block a ray of the field first");
   app->add_option("--aperture-degree", aperture_degree, "Degree of the aperture polynomials (default: --degree)");
@@ -70,7 +71,9 @@ json accuracy_json(const Accuracy& a) {
                 {"rms_direction_error", z.rms_direction},
                 {"max_transmittance_error", z.max_transmittance}};
   };
-  json j{{"rays", a.rays}, {"valid_exact", a.valid_reference}, {"valid_poly", a.valid_test},
+  json j{{"rays", a.rays},
+         {"valid_exact", a.valid_reference},
+         {"valid_poly", a.valid_test},
          {"vignetting_agreement", a.vignetting_agreement}};
   const json all = zone(a.all);
   for (const auto& item : all.items())

@@ -100,10 +100,17 @@ struct CompileCommand final : Command {
       terms["transmittance"] = c.modulation.num_terms();
       terms["apertures"] = aperture_terms(c);
       terms["total"] = total_terms(c);
-      json j{{"lens", lens.name}, {"method", method}, {"degree", c.degree}, {"variables", c.num_vars},
-             {"wavelength_nm", c.wavelength_nm}, {"reverse", c.reverse},
-             {"image_distance_mm", c.image_distance_mm}, {"terms", terms}, {"apertures", c.apertures.size()},
-             {"paraxial", paraxial_json(c.paraxial)}, {"stop_surface", aperture_stop(lens)},
+      json j{{"lens", lens.name},
+             {"method", method},
+             {"degree", c.degree},
+             {"variables", c.num_vars},
+             {"wavelength_nm", c.wavelength_nm},
+             {"reverse", c.reverse},
+             {"image_distance_mm", c.image_distance_mm},
+             {"terms", terms},
+             {"apertures", c.apertures.size()},
+             {"paraxial", paraxial_json(c.paraxial)},
+             {"stop_surface", aperture_stop(lens)},
              {"compile_ms", 1000 * c.compile_seconds}};
       // The training error (on the rays fitted to) and the test error (on the standard rays,
       // which a fit never sees), kept apart: only the second says how good the system is.
@@ -128,8 +135,8 @@ struct CompileCommand final : Command {
     }
     const auto& p = c.paraxial;
     fmt::print("{}: {} of degree {}, {} variables{}, lambda0 {} nm\n", lens.name,
-               c.domain.fitted ? "fit" : "Taylor expansion", c.degree, c.num_vars,
-               c.reverse ? ", image -> object" : "", c.wavelength_nm);
+               c.domain.fitted ? "fit" : "Taylor expansion", c.degree, c.num_vars, c.reverse ? ", image -> object" : "",
+               c.wavelength_nm);
     fmt::print("  terms: x {}, y {}, dx {}, dy {}, transmittance {}; {} apertures\n", c.main[0].num_terms(),
                c.main[1].num_terms(), c.main[2].num_terms(), c.main[3].num_terms(), c.modulation.num_terms(),
                c.apertures.size());
@@ -141,10 +148,11 @@ struct CompileCommand final : Command {
       fmt::print("  fit: {} training rays that pass ({} traced){}, training RMS {:.3g} um, in {:.0f} ms\n",
                  c.fit.train_rays, c.fit.traced_rays, c.fit.symmetric ? ", in the symmetric form" : "",
                  c.fit.train_rms_um, 1000 * c.fit.seconds);
-    fmt::print("  accuracy vs exact tracer ({} rays, {} pass both): RMS {:.3g} um, p99 {:.3g} um, max {:.3g} um "
-               "(0-80 % field: RMS {:.3g} um; 80-100 %: {:.3g} um); vignetting agreement {:.2f} %\n",
-               a.rays, a.both_valid, a.all.rms_position_um, a.all.p99_position_um, a.all.max_position_um,
-               a.inner.rms_position_um, a.zones[2].rms_position_um, 100 * a.vignetting_agreement);
+    fmt::print(
+        "  accuracy vs exact tracer ({} rays, {} pass both): RMS {:.3g} um, p99 {:.3g} um, max {:.3g} um "
+        "(0-80 % field: RMS {:.3g} um; 80-100 %: {:.3g} um); vignetting agreement {:.2f} %\n",
+        a.rays, a.both_valid, a.all.rms_position_um, a.all.p99_position_um, a.all.max_position_um,
+        a.inner.rms_position_um, a.zones[2].rms_position_um, 100 * a.vignetting_agreement);
     std::string list;
     for (std::size_t k = 0; k < written.size(); ++k)
       list += (k == 0 ? "" : k + 1 == written.size() ? " and " : ", ") + written[k];

@@ -1,7 +1,6 @@
 // polyopt devices: the OpenCL devices.
 #include <fmt/format.h>
 
-
 #include "base/error.h"
 #include "cli/command.h"
 #include "cli/common.h"

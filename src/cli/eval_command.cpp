@@ -95,9 +95,10 @@ struct EvalCommand final : Command {
     std::size_t rays = 0, outside = 0;
     while (reader.next(ray)) {
       if (reader.has_wavelength() && !(ray.lambda_nm >= lambda_min && ray.lambda_nm <= lambda_max))
-        throw Error(input_name(rays_path) + ":" + std::to_string(reader.line()),
-                    fmt::format("lambda_nm {} is outside the range where the lens's glasses are defined ({:g} to {:g} nm)",
-                                ray.lambda_nm, lambda_min, lambda_max));
+        throw Error(
+            input_name(rays_path) + ":" + std::to_string(reader.line()),
+            fmt::format("lambda_nm {} is outside the range where the lens's glasses are defined ({:g} to {:g} nm)",
+                        ray.lambda_nm, lambda_min, lambda_max));
       if (!exact && compiled.num_vars == 4 && reader.has_wavelength() && ray.lambda_nm != compiled.wavelength_nm)
         throw Error(input_name(rays_path) + ":" + std::to_string(reader.line()),
                     fmt::format("rays at {} nm, but the polynomials are for {} nm only (compile with --spectral)",
@@ -111,8 +112,8 @@ struct EvalCommand final : Command {
     if (output) output->commit();
     // A fit is evaluated outside its domain too (where a renderer would extrapolate), but says so.
     if (outside > 0)
-      fmt::print(stderr, "polyopt: {} of {} rays lie outside the domain the polynomials were fitted on ({})\n",
-                 outside, rays, compiled.domain.describe(compiled.num_vars));
+      fmt::print(stderr, "polyopt: {} of {} rays lie outside the domain the polynomials were fitted on ({})\n", outside,
+                 rays, compiled.domain.describe(compiled.num_vars));
     return 0;
   }
 };

@@ -1,7 +1,6 @@
 // polyopt glass: look up a catalogue glass.
 #include <fmt/format.h>
 
-
 #include "base/error.h"
 #include "cli/command.h"
 #include "cli/common.h"

@@ -31,8 +31,10 @@ struct ImportCommand final : Command {
     // The prescription must load as it is written: the same checks as every command's.
     const Lens lens = parse_lens(text, where + " (imported)");
     for (const std::string& note : imported.notes) fmt::print(stderr, "polyopt: note: {}\n", note);
-    if (out_path == "-") std::cout << text;
-    else write_file_atomically(out_path, text);
+    if (out_path == "-")
+      std::cout << text;
+    else
+      write_file_atomically(out_path, text);
     const ParaxialData p = paraxial(lens, lens.wavelength_nm);
     fmt::print(stderr, "polyopt: imported {} surfaces of '{}': EFL {:.4f} mm at {} nm, stop surface {}\n",
                lens.surfaces.size(), lens.name, p.y.efl, lens.wavelength_nm, aperture_stop(lens));

@@ -27,8 +27,8 @@ struct RenderCommand final : Command {
   double max_rms = NAN, fstop = NAN, exposure = 0;
   RenderOptions options;
   CompileFlags flags;
-  CLI::Option *compare_option = nullptr;
-  void setup(CLI::App *app) override {
+  CLI::Option* compare_option = nullptr;
+  void setup(CLI::App* app) override {
     app->add_option("LENS", input, "LENS.json");
     app->add_option("--scene", scene,
                     "chart (resolution and distortion chart at the focus) or "
@@ -36,92 +36,61 @@ struct RenderCommand final : Command {
     app->add_option("-o,--output", out_png, "The picture, PNG (sRGB)");
     app->add_option("--raw", out_pfm, "The picture as linear floats, PFM");
     app->add_option("--width", options.width, "Pixels across (default 360)");
-    app->add_option("--height", options.height,
-                    "Pixels down (default: the sensor's aspect)");
+    app->add_option("--height", options.height, "Pixels down (default: the sensor's aspect)");
     app->add_option("--spp", options.spp, "Samples per pixel (default 16)");
-    app->add_option("--fstop", fstop,
-                    "Stop down to this f-number (no recompile)");
-    app->add_option(
-        "--exposure", exposure,
-        "PNG exposure in stops (pixel values times 2^exposure; default 0)");
-    app->add_flag(
-        "--exact", options.exact,
-        "Aim every ray with the exact tracer instead of the polynomials");
+    app->add_option("--fstop", fstop, "Stop down to this f-number (no recompile)");
+    app->add_option("--exposure", exposure, "PNG exposure in stops (pixel values times 2^exposure; default 0)");
+    app->add_flag("--exact", options.exact, "Aim every ray with the exact tracer instead of the polynomials");
     app->add_option("--threads", options.threads, "CPU threads (default: all)");
     compare_option =
-        app->add_option(
-               "--compare", compare,
-               "A.pfm B.pfm: print the RMS and PSNR between two renders")
-            ->expected(2);
-    app->add_option("--max-rms", max_rms,
-                    "With --compare: exit 1 when the RMS is above this");
+        app->add_option("--compare", compare, "A.pfm B.pfm: print the RMS and PSNR between two renders")->expected(2);
+    app->add_option("--max-rms", max_rms, "With --compare: exit 1 when the RMS is above this");
     flags.add(app, true);
   }
   int run_compare() {
     const Image a = read_pfm(compare[0]), b = read_pfm(compare[1]);
     const ImageDifference d = compare_images(a, b);
-    fmt::print("rms {:.6g}  peak {:.6g}  psnr {:.2f} dB\n", d.rms, d.peak,
-               d.psnr_db);
+    fmt::print("rms {:.6g}  peak {:.6g}  psnr {:.2f} dB\n", d.rms, d.peak, d.psnr_db);
     return std::isnan(max_rms) || d.rms <= max_rms ? 0 : 1;
   }
   int run() override {
     if (!compare.empty()) {
-      if (!input.empty())
-        throw Error("--compare", "takes two PFM files and no LENS");
+      if (!input.empty()) throw Error("--compare", "takes two PFM files and no LENS");
       return run_compare();
     }
-    if (!std::isnan(max_rms))
-      throw Error("--max-rms", "only with --compare");
-    if (input.empty())
-      throw Error("render", "LENS.json is required (or --compare A.pfm B.pfm)");
-    if (out_png.empty() && out_pfm.empty())
-      throw Error("-o", "give the output: -o IMAGE.png and/or --raw IMAGE.pfm");
-    if (looks_like_blob(input))
-      throw Error(input, "render needs the prescription (LENS.json)");
+    if (!std::isnan(max_rms)) throw Error("--max-rms", "only with --compare");
+    if (input.empty()) throw Error("render", "LENS.json is required (or --compare A.pfm B.pfm)");
+    if (out_png.empty() && out_pfm.empty()) throw Error("-o", "give the output: -o IMAGE.png and/or --raw IMAGE.pfm");
+    if (looks_like_blob(input)) throw Error(input, "render needs the prescription (LENS.json)");
     options.scene = parse_scene(scene, "--scene");
-    options.seed = flags.seed; // --seed: the sensor and stop points (and a
-                               // fit's training rays)
+    options.seed = flags.seed;  // --seed: the sensor and stop points (and a
+                                // fit's training rays)
     const Lens lens = load_lens(input);
     const CompiledLens compiled = compile_lens(lens, flags.options());
-    options.stop_scale = std::isnan(fstop)
-                             ? 1.0
-                             : stop_scale_for_fstop(compiled, fstop, "--fstop");
+    options.stop_scale = std::isnan(fstop) ? 1.0 : stop_scale_for_fstop(compiled, fstop, "--fstop");
     const bool tty = isatty(fileno(stderr));
     const auto start = std::chrono::steady_clock::now();
     RenderStats stats;
-    const Image image =
-        render(lens, compiled, options, &stats, [&](double done) {
-          const double t = std::chrono::duration<double>(
-                               std::chrono::steady_clock::now() - start)
-                               .count();
-          if (!tty || t < 1)
-            return;
-          fmt::print(stderr, "\rpolyopt: {:5.1f} % rendered, {:.0f} s left   ",
-                     100 * done, t / done - t);
-        });
-    if (tty && stats.seconds >= 1)
-      fmt::print(stderr, "\n");
-    if (!out_pfm.empty())
-      write_pfm(image, out_pfm);
-    if (!out_png.empty())
-      write_png(image, out_png, exposure);
+    const Image image = render(lens, compiled, options, &stats, [&](double done) {
+      const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (!tty || t < 1) return;
+      fmt::print(stderr, "\rpolyopt: {:5.1f} % rendered, {:.0f} s left   ", 100 * done, t / done - t);
+    });
+    if (tty && stats.seconds >= 1) fmt::print(stderr, "\n");
+    if (!out_pfm.empty()) write_pfm(image, out_pfm);
+    if (!out_png.empty()) write_png(image, out_png, exposure);
     fmt::print(stderr,
                "polyopt: {} x {} px, {} samples ({:.1f} % with weight), {:.2f} "
                "s, {:.3g} samples/s{}\n",
-               image.width, image.height, stats.samples,
-               100.0 * stats.valid / std::max<std::size_t>(1, stats.samples),
+               image.width, image.height, stats.samples, 100.0 * stats.valid / std::max<std::size_t>(1, stats.samples),
                stats.seconds, stats.samples / std::max(1e-9, stats.seconds),
-               options.exact ? ""
-                             : fmt::format(", {:.2f} Newton steps per sample",
-                                           stats.mean_iterations));
+               options.exact ? "" : fmt::format(", {:.2f} Newton steps per sample", stats.mean_iterations));
     return 0;
   }
 };
 
-} // namespace
+}  // namespace
 
-std::unique_ptr<Command> make_render_command() {
-  return std::make_unique<RenderCommand>();
-}
+std::unique_ptr<Command> make_render_command() { return std::make_unique<RenderCommand>(); }
 
-} // namespace polyopt::cli
+}  // namespace polyopt::cli

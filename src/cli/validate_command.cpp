@@ -15,8 +15,12 @@ namespace polyopt::cli {
 namespace {
 
 json validation_json(const ValidationReport& r) {
-  json j{{"lens", r.lens}, {"method", r.fitted ? "fit" : "taylor"}, {"degree", r.degree}, {"variables", r.num_vars},
-         {"precision", r.double_precision ? "double" : "float"}, {"device", r.device}};
+  json j{{"lens", r.lens},
+         {"method", r.fitted ? "fit" : "taylor"},
+         {"degree", r.degree},
+         {"variables", r.num_vars},
+         {"precision", r.double_precision ? "double" : "float"},
+         {"device", r.device}};
   if (r.fitted) j["train_rms_um"] = finite_or_null(r.train_rms_um);
   const json accuracy = accuracy_json(r.accuracy);
   for (const auto& item : accuracy.items()) j[item.key()] = item.value();
@@ -60,9 +64,8 @@ struct ValidateCommand final : Command {
       j["stop_surface"] = aperture_stop(lens);
       std::cout << j.dump(2) << "\n";
     } else {
-      fmt::print("{}: {} of degree {}, {} variables, {} kernel on {}\n", r.lens,
-                 r.fitted ? "fit" : "Taylor expansion", r.degree, r.num_vars, r.double_precision ? "double" : "float",
-                 r.device);
+      fmt::print("{}: {} of degree {}, {} variables, {} kernel on {}\n", r.lens, r.fitted ? "fit" : "Taylor expansion",
+                 r.degree, r.num_vars, r.double_precision ? "double" : "float", r.device);
       fmt::print("  rays {}: exact passes {}, polynomial passes {}, vignetting agreement {:.2f} %\n", a.rays,
                  a.valid_reference, a.valid_test, 100 * a.vignetting_agreement);
       fmt::print("  {:<10}{:>8}{:>12}{:>12}{:>12}{:>14}{:>12}\n", "field", "rays", "rms um", "p99 um", "max um",
@@ -89,7 +92,8 @@ struct ValidateCommand final : Command {
     check(max_p99, a.all.p99_position_um, "p99 position error (um)");
     check(max_error, a.all.max_position_um, "largest position error (um)");
     if (!std::isnan(min_agreement) && !(a.vignetting_agreement >= min_agreement))
-      failures.push_back(fmt::format("vignetting agreement {:.4f} is below {:.4f}", a.vignetting_agreement, min_agreement));
+      failures.push_back(
+          fmt::format("vignetting agreement {:.4f} is below {:.4f}", a.vignetting_agreement, min_agreement));
     if (a.both_valid == 0) failures.push_back("no ray passes both the exact and the polynomial kernel");
     if (!failures.empty()) {
       for (const auto& f : failures) fmt::print(stderr, "polyopt: error: {}: {}\n", lens_path, f);

@@ -78,8 +78,10 @@ CompiledLens compile_with(const Lens& traced, const CompileOptions& options, dou
     auto it = cache.find(&m);
     if (it != cache.end()) return it->second;
     Poly n;
-    if constexpr (N == 5) n = m.index(Poly::variable(4, D, lambda0));
-    else n = Poly(m.get_index(lambda0));
+    if constexpr (N == 5)
+      n = m.index(Poly::variable(4, D, lambda0));
+    else
+      n = Poly(m.get_index(lambda0));
     return cache.emplace(&m, n).first->second;
   };
   CompiledLens out;
@@ -264,9 +266,10 @@ void check_compile_cost(const CompileCost& cost, double memory_bytes) {
   if (!(cost.bytes > memory_bytes)) return;
   constexpr double GiB = 1024.0 * 1024.0 * 1024.0;
   // The message starts with the flag, so it is its own "where".
-  throw Error(fmt::format("--degree {} with {} variables needs about {:.3g} GiB, more than the {:.3g} GiB this machine "
-                          "has",
-                          cost.degree, cost.num_vars, cost.bytes / GiB, memory_bytes / GiB));
+  throw Error(
+      fmt::format("--degree {} with {} variables needs about {:.3g} GiB, more than the {:.3g} GiB this machine "
+                  "has",
+                  cost.degree, cost.num_vars, cost.bytes / GiB, memory_bytes / GiB));
 }
 
 }  // namespace polyopt

@@ -27,12 +27,12 @@ namespace polyopt {
 enum class FitVariables { pupil_angle, ray };
 
 struct CompileOptions {
-  int degree = 5;                ///< 1..15
-  bool spectral = false;         ///< wavelength as fifth input variable
-  bool reverse = false;          ///< image -> object
-  double wavelength_nm = NAN;    ///< lambda0; NaN = the prescription's
-  bool focus_auto = false;       ///< image plane at the paraxial focus for the object distance
-  bool lambert = false;          ///< multiply the modulation by the cosine at the image plane
+  int degree = 5;              ///< 1..15
+  bool spectral = false;       ///< wavelength as fifth input variable
+  bool reverse = false;        ///< image -> object
+  double wavelength_nm = NAN;  ///< lambda0; NaN = the prescription's
+  bool focus_auto = false;     ///< image plane at the paraxial focus for the object distance
+  bool lambert = false;        ///< multiply the modulation by the cosine at the image plane
   /// Keep only the apertures that are the first to block some ray of the lens's field (rays
   /// over the whole first surface, in the directions of the field the sensor covers), so a
   /// kernel tests the few rims that vignette instead of all of them. See aperture_pruning.h.
@@ -46,9 +46,9 @@ struct CompileOptions {
   /// Fit every polynomial by least squares to rays traced through the exact tracer over the
   /// lens's field and pupil, instead of expanding it about the axis (compile/fit.h).
   bool fit = false;
-  int max_terms = 0;          ///< fit: basis functions per output, chosen greedily (0 = all of the basis)
-  int train_rays = 20000;     ///< fit: rays that pass the lens to train on
-  std::uint64_t seed = 1;     ///< fit: the training rays' random seed (same seed, same blob)
+  int max_terms = 0;       ///< fit: basis functions per output, chosen greedily (0 = all of the basis)
+  int train_rays = 20000;  ///< fit: rays that pass the lens to train on
+  std::uint64_t seed = 1;  ///< fit: the training rays' random seed (same seed, same blob)
   /// fit: the variables of a forward fit (InputVariables); `ray` keeps the first-vertex ray, for
   /// comparison.
   FitVariables fit_variables = FitVariables::pupil_angle;
@@ -117,24 +117,24 @@ struct FitSummary {
 };
 
 struct Aperture {
-  int surface = 0;      ///< index in the prescription (the traced order: reversed with reverse)
-  bool stop = false;    ///< the aperture stop, otherwise a rim
-  double radius = 0;    ///< mm
-  SparsePoly x, y;      ///< position on the surface as functions of the input ray
+  int surface = 0;    ///< index in the prescription (the traced order: reversed with reverse)
+  bool stop = false;  ///< the aperture stop, otherwise a rim
+  double radius = 0;  ///< mm
+  SparsePoly x, y;    ///< position on the surface as functions of the input ray
 };
 
 struct CompiledLens {
   std::string name;
-  int num_vars = 4;                ///< 4, or 5 with the wavelength
+  int num_vars = 4;  ///< 4, or 5 with the wavelength
   int degree = 5;
-  double wavelength_nm = 550;      ///< lambda0: the fifth variable is lambda - lambda0 (nm)
+  double wavelength_nm = 550;  ///< lambda0: the fifth variable is lambda - lambda0 (nm)
   bool reverse = false;
   bool lambert = false;
   double image_distance_mm = 0;    ///< last vertex to the image plane used
   std::array<SparsePoly, 4> main;  ///< x, y, dx, dy at the output plane
   SparsePoly modulation;           ///< transmittance (M_F)
   std::vector<Aperture> apertures;
-  double output_dir = 1;           ///< sign of dz at the output plane (-1 after an odd number of mirrors)
+  double output_dir = 1;  ///< sign of dz at the output plane (-1 after an odd number of mirrors)
   /// How the polynomials were made, and where they hold: a fit is valid over the box of inputs
   /// it was trained on (x, y, dx, dy[, lambda - lambda0]); a Taylor expansion has no box
   /// (fitted = false). Stored in the blob.
@@ -146,9 +146,9 @@ struct CompiledLens {
   /// up to date by pruning, and read by the evaluation plan of the CPU evaluator and every
   /// emitter. Code that edits the polynomials must reset it (or set it to the edited form).
   std::optional<SymmetricForm> symmetric;
-  ParaxialData paraxial;           ///< at lambda0 (not stored in the blob)
-  double compile_seconds = 0;      ///< not stored in the blob
-  FitSummary fit;                  ///< not stored in the blob
+  ParaxialData paraxial;       ///< at lambda0 (not stored in the blob)
+  double compile_seconds = 0;  ///< not stored in the blob
+  FitSummary fit;              ///< not stored in the blob
 };
 
 /// Terms of the aperture tests of `compiled`, and of all its polynomials (ray map, transmittance,

@@ -105,8 +105,8 @@ void evaluate_batch(const BatchEvaluator& e, const RayIn* rays, std::size_t n, T
       ax = value;
       sum(ap.b);
       // Generic: |(ax, ay)|^2. Symmetric: |A (x, y) + B (dx, dy)|^2 = A^2 rho + 2 A B nu + B^2 mu.
-      const Lanes r2 = symmetric ? ax * ax * m[1] + 2.0 * ax * value * m[3] + value * value * m[2]
-                                 : ax * ax + value * value;
+      const Lanes r2 =
+          symmetric ? ax * ax * m[1] + 2.0 * ax * value * m[3] + value * value * m[2] : ax * ax + value * value;
       for (std::size_t l = 0; l < kBlock; ++l)
         if (reason[l] == BlockReason::none && !(r2[l] <= radius2_[a])) {
           reason[l] = ap.stop ? BlockReason::stop : BlockReason::rim;

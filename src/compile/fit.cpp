@@ -334,8 +334,8 @@ Eigen::VectorXd qr_solve(const Eigen::MatrixXd& m, const Eigen::VectorXd& target
   if (ridge > 0) {
     Eigen::MatrixXd a(m.rows() + m.cols(), m.cols());
     a.topRows(m.rows()) = m;
-    a.bottomRows(m.cols()) = std::sqrt(ridge * static_cast<double>(m.rows())) *
-                             Eigen::MatrixXd::Identity(m.cols(), m.cols());
+    a.bottomRows(m.cols()) =
+        std::sqrt(ridge * static_cast<double>(m.rows())) * Eigen::MatrixXd::Identity(m.cols(), m.cols());
     Eigen::VectorXd t = Eigen::VectorXd::Zero(a.rows());
     t.head(m.rows()) = target;
     return qr_solve(a, t);
@@ -498,13 +498,12 @@ std::vector<SparsePoly> fit_general(const std::vector<TrainingRay>& rays, const 
   }
   std::vector<SparsePoly> out;
   for (Eigen::Index k = 0; k < targets.cols(); ++k)
-    out.push_back(sparse_from(solve(m, targets.col(k), max_terms, k == 0 ? first_residual2 : nullptr), 0, terms,
-                              num_vars));
+    out.push_back(
+        sparse_from(solve(m, targets.col(k), max_terms, k == 0 ? first_residual2 : nullptr), 0, terms, num_vars));
   return out;
 }
 
 }  // namespace
-
 
 SparsePoly fit_parity_polynomial(const std::vector<std::array<double, 5>>& inputs, const std::vector<double>& values,
                                  int degree, int num_vars, int px, int py, int max_terms) {
@@ -611,8 +610,8 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
       for (std::size_t r : aperture_rows[a]) hits.push_back(rays[r].hits[i]);
       if (aperture_rows[a].size() < kRaysPerUnknown * 2 * invariant_exponents(aperture_degree - 1, spectral).size()) {
         // Too few rays reach it to fit anything: it is never the one that decides.
-        form.apertures.push_back(RadialPair{SparsePoly{form.num_invariants, {}, {}},
-                                            SparsePoly{form.num_invariants, {}, {}}});
+        form.apertures.push_back(
+            RadialPair{SparsePoly{form.num_invariants, {}, {}}, SparsePoly{form.num_invariants, {}, {}}});
         continue;
       }
       form.apertures.push_back(

@@ -164,7 +164,8 @@ OpticalMaterial parse_material(const json& v, const std::string& where, const st
   }
   const double nd = f.number("nd");
   const double vd = f.number("vd");
-  if (!(nd >= 1.0 && nd < 5.0)) f.fail(f.at("nd"), "must be a refractive index between 1 and 5, got " + number_text(nd));
+  if (!(nd >= 1.0 && nd < 5.0))
+    f.fail(f.at("nd"), "must be a refractive index between 1 and 5, got " + number_text(nd));
   if (!(vd > 0.0 && vd < 200.0)) f.fail(f.at("vd"), "must be an Abbe number between 0 and 200, got " + number_text(vd));
   return OpticalMaterial::from_abbe(nd, vd);
 }
@@ -178,7 +179,8 @@ Surface parse_surface(const json& v, const std::string& where, const std::string
   s.reflect = f.flag("reflect");
   if (s.stop && s.reflect) f.fail(f.at("reflect"), "the stop cannot be a mirror");
   s.radius = f.number_or("radius", 0.0);
-  if (s.stop && s.radius != 0.0) f.fail(f.at("radius"), "the stop is a plane: radius must be absent or 0, got " + number_text(s.radius));
+  if (s.stop && s.radius != 0.0)
+    f.fail(f.at("radius"), "the stop is a plane: radius must be absent or 0, got " + number_text(s.radius));
   s.thickness = f.number("thickness");
   s.semi_diameter = f.positive("semi_diameter");
   s.conic = f.number_or("conic", 0.0);
@@ -202,13 +204,19 @@ Surface parse_surface(const json& v, const std::string& where, const std::string
   if (f.has("cylindrical")) {
     const json& c = f.get("cylindrical");
     const std::string text = c.is_string() ? c.get<std::string>() : "";
-    if (text == "x" || text == "X") s.profile = Profile::cylindrical_x;
-    else if (text == "y" || text == "Y") s.profile = Profile::cylindrical_y;
-    else f.fail(f.at("cylindrical"), "must be \"x\" (curved along x) or \"y\" (curved along y), got " + describe(c));
+    if (text == "x" || text == "X")
+      s.profile = Profile::cylindrical_x;
+    else if (text == "y" || text == "Y")
+      s.profile = Profile::cylindrical_y;
+    else
+      f.fail(f.at("cylindrical"), "must be \"x\" (curved along x) or \"y\" (curved along y), got " + describe(c));
   }
-  if (f.has("material")) s.material = parse_material(f.get("material"), where, f.at("material"));
-  else if (!s.stop) f.require("material");
-  if (f.has("comment") && !f.get("comment").is_string()) f.fail(f.at("comment"), "must be a string, got " + describe(f.get("comment")));
+  if (f.has("material"))
+    s.material = parse_material(f.get("material"), where, f.at("material"));
+  else if (!s.stop)
+    f.require("material");
+  if (f.has("comment") && !f.get("comment").is_string())
+    f.fail(f.at("comment"), "must be a string, got " + describe(f.get("comment")));
   return s;
 }
 
@@ -240,9 +248,10 @@ void check_lens_geometry(const Lens& lens, const std::string& where) {
         fail(i, "stop", fmt::format("a lens has one aperture stop, and surface {} is the stop already", stop_index));
       stop_index = i;
       if (!lens.medium_before(i).is_air() || !s.material.is_air())
-        fail(i, "stop", "the stop must be in air, but the medium " +
-                            std::string(!lens.medium_before(i).is_air() ? "before" : "after") + " it is " +
-                            (!lens.medium_before(i).is_air() ? lens.medium_before(i).name() : s.material.name()));
+        fail(i, "stop",
+             "the stop must be in air, but the medium " +
+                 std::string(!lens.medium_before(i).is_air() ? "before" : "after") + " it is " +
+                 (!lens.medium_before(i).is_air() ? lens.medium_before(i).name() : s.material.name()));
     }
     // The rim must lie where the surface exists.
     const double sx = surface_sag(s, s.semi_diameter, 0.0), sy = surface_sag(s, 0.0, s.semi_diameter);
@@ -257,8 +266,8 @@ void check_lens_geometry(const Lens& lens, const std::string& where) {
     if (s.thickness * dir < 0)
       fail(i, "thickness",
            fmt::format("must be {} here: the rays travel toward {}z after {} mirrors, got {} mm",
-                       dir > 0 ? ">= 0" : "<= 0", dir > 0 ? "+" : "-", dir > 0 ? "an even number of" : "an odd number of",
-                       number_text(s.thickness)));
+                       dir > 0 ? ">= 0" : "<= 0", dir > 0 ? "+" : "-",
+                       dir > 0 ? "an even number of" : "an odd number of", number_text(s.thickness)));
     if (i + 1 < lens.surfaces.size()) {
       // Adjacent surfaces must not cross inside the smaller rim, along x and along y.
       const Surface& n = lens.surfaces[i + 1];
@@ -271,8 +280,8 @@ void check_lens_geometry(const Lens& lens, const std::string& where) {
           if (std::isnan(gap)) break;
           if (gap < -1e-9)
             fail(i, "thickness",
-                 fmt::format("surfaces {} and {} cross inside their rims: at {} = {:.4g} mm the gap is {:.4g} mm",
-                             i, i + 1, axis == 0 ? "x" : "y", r, gap));
+                 fmt::format("surfaces {} and {} cross inside their rims: at {} = {:.4g} mm the gap is {:.4g} mm", i,
+                             i + 1, axis == 0 ? "x" : "y", r, gap));
         }
       }
     }

@@ -23,8 +23,8 @@ RaySetOptions ray_set_options_for(const CompiledLens& c, int target_rays) {
 
 RaySet standard_rays(const Lens& original, const RaySetOptions& options) {
   RaySet set;
-  const double image_distance = std::isnan(options.image_distance_mm) ? original.surfaces.back().thickness
-                                                                      : options.image_distance_mm;
+  const double image_distance =
+      std::isnan(options.image_distance_mm) ? original.surfaces.back().thickness : options.image_distance_mm;
   const Lens lens = options.reverse ? reversed_lens(original, image_distance) : original;
   const StopTracer stop(lens);
   const double lambda0 = options.wavelength_nm;
@@ -123,7 +123,8 @@ void finish(ZoneErrors& z, std::vector<double>& errors, double sum_dir2) {
   z.rms_position_um = std::sqrt(sum2 / errors.size());
   std::sort(errors.begin(), errors.end());
   z.max_position_um = errors.back();
-  z.p99_position_um = errors[std::min(errors.size() - 1, static_cast<std::size_t>(std::ceil(0.99 * errors.size())) - 1)];
+  z.p99_position_um =
+      errors[std::min(errors.size() - 1, static_cast<std::size_t>(std::ceil(0.99 * errors.size())) - 1)];
   z.rms_direction = std::sqrt(sum_dir2 / errors.size());
 }
 }  // namespace

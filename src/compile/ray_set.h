@@ -12,10 +12,10 @@
 namespace polyopt {
 
 struct RaySetOptions {
-  int target_rays = 4000;      ///< approximate total number of rays
-  bool spectral = false;       ///< wavelengths 400, 475, 550, 625, 700 nm instead of lambda0
-  double wavelength_nm = 550;  ///< lambda0
-  bool reverse = false;        ///< rays start on the sensor and travel toward the object
+  int target_rays = 4000;          ///< approximate total number of rays
+  bool spectral = false;           ///< wavelengths 400, 475, 550, 625, 700 nm instead of lambda0
+  double wavelength_nm = 550;      ///< lambda0
+  bool reverse = false;            ///< rays start on the sensor and travel toward the object
   double image_distance_mm = NAN;  ///< where the sensor is (NaN = the last thickness)
 };
 
@@ -44,8 +44,8 @@ struct Accuracy {
   std::size_t rays = 0, valid_reference = 0, valid_test = 0, both_valid = 0;
   double vignetting_agreement = 1;  ///< fraction of rays that both pass or both block
   ZoneErrors all;
-  ZoneErrors zones[3];              ///< field 0-50 %, 50-80 %, 80-100 %
-  ZoneErrors inner;                 ///< field 0-80 % (the accuracy goal's domain)
+  ZoneErrors zones[3];  ///< field 0-50 %, 50-80 %, 80-100 %
+  ZoneErrors inner;     ///< field 0-80 % (the accuracy goal's domain)
 };
 
 Accuracy compare_results(const std::vector<TraceResult>& reference, const std::vector<TraceResult>& test,

@@ -304,8 +304,10 @@ void expand_with(const SymmetricForm& form, CompiledLens& c) {
 }  // namespace
 
 void expand_symmetric_form(const SymmetricForm& form, CompiledLens& compiled) {
-  if (compiled.num_vars == 5) expand_with<5>(form, compiled);
-  else expand_with<4>(form, compiled);
+  if (compiled.num_vars == 5)
+    expand_with<5>(form, compiled);
+  else
+    expand_with<4>(form, compiled);
   compiled.symmetric = form;
 }
 

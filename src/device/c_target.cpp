@@ -122,7 +122,8 @@ std::vector<TraceResult> trace_as(const CTargetLibrary& library, const std::vect
 }  // namespace
 
 std::vector<TraceResult> CTargetLibrary::trace(const std::vector<RayIn>& rays) const {
-  if (rays.size() > 0x7fffffff) throw Error("C target", fmt::format("{} rays in one call, at most 2^31 - 1", rays.size()));
+  if (rays.size() > 0x7fffffff)
+    throw Error("C target", fmt::format("{} rays in one call, at most 2^31 - 1", rays.size()));
   return double_precision_ ? trace_as<double>(*this, rays) : trace_as<float>(*this, rays);
 }
 

@@ -75,10 +75,9 @@ std::vector<double> pack_surfaces(const Lens& lens) {
                                                  " aspheric coefficients; the device tracer takes at most " +
                                                  std::to_string(kDeviceMaxAspheric) + " (A4 to A18)");
     if (coefficients.size() > static_cast<std::size_t>(kDeviceMaxCoefficients))
-      throw Error(surface_location(lens, i), "material " + s.material.name() + " has " +
-                                                 std::to_string(coefficients.size()) +
-                                                 " coefficients; the device tracer takes at most " +
-                                                 std::to_string(kDeviceMaxCoefficients));
+      throw Error(surface_location(lens, i),
+                  "material " + s.material.name() + " has " + std::to_string(coefficients.size()) +
+                      " coefficients; the device tracer takes at most " + std::to_string(kDeviceMaxCoefficients));
     double record[kDeviceSurfaceReals] = {};
     record[0] = s.curvature();
     record[1] = s.conic;
@@ -97,9 +96,8 @@ std::vector<double> pack_surfaces(const Lens& lens) {
   return packed;
 }
 
-std::vector<TraceResult> trace_exact_device(OpenCLContext& context, const Lens& lens,
-                                            const std::vector<RayIn>& rays, const TraceOptions& options,
-                                            bool use_float, DeviceTimings* timings) {
+std::vector<TraceResult> trace_exact_device(OpenCLContext& context, const Lens& lens, const std::vector<RayIn>& rays,
+                                            const TraceOptions& options, bool use_float, DeviceTimings* timings) {
   if (rays.empty()) return {};
   if (!use_float && !context.info().fp64)
     throw Error("opencl", "device " + context.info().to_string() +
@@ -116,8 +114,8 @@ std::vector<TraceResult> trace_exact_device(OpenCLContext& context, const Lens& 
   if (use_float)
     return run_trace<cl_float>(context, surfaces, n_surfaces, image_distance, options.lambert, rays,
                                "-cl-std=CL1.2 -DREAL=float -cl-fp32-correctly-rounded-divide-sqrt", timings);
-  return run_trace<cl_double>(context, surfaces, n_surfaces, image_distance, options.lambert, rays,
-                              "-cl-std=CL1.2", timings);
+  return run_trace<cl_double>(context, surfaces, n_surfaces, image_distance, options.lambert, rays, "-cl-std=CL1.2",
+                              timings);
 }
 
 }  // namespace polyopt

@@ -26,8 +26,8 @@ std::vector<double> pack_surfaces(const Lens& lens);
 /// options.image_distance_mm from the last vertex (NaN = the last surface's thickness);
 /// options.check_rims = false switches off the rims and the stop. Adds the phase times to
 /// `timings` when given.
-std::vector<TraceResult> trace_exact_device(OpenCLContext& context, const Lens& lens,
-                                            const std::vector<RayIn>& rays, const TraceOptions& options,
-                                            bool use_float = false, DeviceTimings* timings = nullptr);
+std::vector<TraceResult> trace_exact_device(OpenCLContext& context, const Lens& lens, const std::vector<RayIn>& rays,
+                                            const TraceOptions& options, bool use_float = false,
+                                            DeviceTimings* timings = nullptr);
 
 }  // namespace polyopt

@@ -71,17 +71,14 @@ DeviceInfo describe(int platform_index, cl_platform_id platform, int device_inde
   // fp64: the 1.2 extension string, or a non-empty double capability set (core since 1.2).
   const std::string extensions = " " + device_string(device, CL_DEVICE_EXTENSIONS) + " ";
   cl_device_fp_config fp64_config = 0;
-  const cl_int code =
-      clGetDeviceInfo(device, CL_DEVICE_DOUBLE_FP_CONFIG, sizeof(fp64_config), &fp64_config, nullptr);
-  info.fp64 = extensions.find(" cl_khr_fp64 ") != std::string::npos ||
-              (code == CL_SUCCESS && fp64_config != 0);
+  const cl_int code = clGetDeviceInfo(device, CL_DEVICE_DOUBLE_FP_CONFIG, sizeof(fp64_config), &fp64_config, nullptr);
+  info.fp64 = extensions.find(" cl_khr_fp64 ") != std::string::npos || (code == CL_SUCCESS && fp64_config != 0);
   return info;
 }
 
 bool is_pocl(const DeviceInfo& info) {
   const std::string name = lower(info.platform_name);
-  return name.find("portable computing language") != std::string::npos ||
-         name.find("pocl") != std::string::npos;
+  return name.find("portable computing language") != std::string::npos || name.find("pocl") != std::string::npos;
 }
 
 std::string device_list(const std::vector<DeviceInfo>& all) {
@@ -277,8 +274,8 @@ OpenCLContext::OpenCLContext(const std::string& selector) {
   const cl_platform_id platform = platform_ids.at(static_cast<std::size_t>(info_.platform));
   device_ = devices(platform).at(static_cast<std::size_t>(info_.device));
 
-  const cl_context_properties properties[] = {CL_CONTEXT_PLATFORM,
-                                              reinterpret_cast<cl_context_properties>(platform), 0};
+  const cl_context_properties properties[] = {CL_CONTEXT_PLATFORM, reinterpret_cast<cl_context_properties>(platform),
+                                              0};
   cl_int code = CL_SUCCESS;
   context_ = clCreateContext(properties, 1, &device_, nullptr, nullptr, &code);
   check_cl(code, "clCreateContext");
@@ -318,9 +315,9 @@ Kernel OpenCLContext::kernel(std::string_view source, const std::string& options
         while (!log.empty() && (log.back() == '\0' || log.back() == '\n')) log.pop_back();
       }
       clReleaseProgram(program);
-      throw Error("opencl", std::string("clBuildProgram: ") + cl_error_name(code) + " (" +
-                                std::to_string(code) + ") building kernel " + name + " with options \"" +
-                                options + "\" on " + info_.device_name + "; build log:\n" + log);
+      throw Error("opencl", std::string("clBuildProgram: ") + cl_error_name(code) + " (" + std::to_string(code) +
+                                ") building kernel " + name + " with options \"" + options + "\" on " +
+                                info_.device_name + "; build log:\n" + log);
     }
     build_ms = elapsed_ms(start);
     found = programs_.emplace(std::move(key), program).first;
@@ -394,9 +391,8 @@ double OpenCLContext::wait(cl_event event, const char* what) {
       throw Error("opencl", std::string(what) + " failed on " + info_.device_name + ": " + cl_error_name(status) +
                                 " (" + std::to_string(status) + ")");
     if (std::chrono::steady_clock::now() > deadline)
-      throw Error("opencl", std::string(what) + " did not finish within " +
-                                seconds(timeout_) + " s on " + info_.device_name +
-                                " (the context should not be used further)");
+      throw Error("opencl", std::string(what) + " did not finish within " + seconds(timeout_) + " s on " +
+                                info_.device_name + " (the context should not be used further)");
     std::this_thread::sleep_for(pause);
     pause = std::min(pause * 2, std::chrono::microseconds(5000));
   }

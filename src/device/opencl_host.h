@@ -27,9 +27,9 @@ namespace polyopt {
 struct DeviceInfo {
   int platform = 0, device = 0;  ///< indices, as accepted by the "P:D" selector
   std::string platform_name, device_name;
-  std::string type;              ///< "CPU", "GPU", "accelerator", "default" or "custom"
-  bool fp64 = false;             ///< double precision available (cl_khr_fp64)
-  std::string to_string() const; ///< "0:0 pthread-... (CPU, Portable Computing Language, fp64)"
+  std::string type;               ///< "CPU", "GPU", "accelerator", "default" or "custom"
+  bool fp64 = false;              ///< double precision available (cl_khr_fp64)
+  std::string to_string() const;  ///< "0:0 pthread-... (CPU, Portable Computing Language, fp64)"
 };
 
 /// All devices of all platforms; empty (not an error) when no OpenCL platform is installed.

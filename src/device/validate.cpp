@@ -55,8 +55,10 @@ std::vector<TraceResult> trace_polynomial_device(OpenCLContext& device, const Co
       }
     }
   };
-  if (double_precision) run(double(0));
-  else run(float(0));
+  if (double_precision)
+    run(double(0));
+  else
+    run(float(0));
   if (timings) *timings += t;
   return out;
 }
@@ -76,7 +78,8 @@ ValidationReport validate_lens(const Lens& lens, const ValidateOptions& options,
 
   const RaySet set = standard_rays(lens, ray_set_options_for(compiled, options.rays));
   const ExactReference reference = exact_reference(lens, compiled);
-  const auto exact = trace_exact_device(device, reference.lens, set.rays, reference.options, false, &report.exact_timings);
+  const auto exact =
+      trace_exact_device(device, reference.lens, set.rays, reference.options, false, &report.exact_timings);
   const auto poly = trace_polynomial_device(device, compiled, set.rays, options.double_precision, &report.poly_timings);
   report.accuracy = compare_results(exact, poly, set.field);
   if (!options.double_precision) {
@@ -84,9 +87,9 @@ ValidationReport validate_lens(const Lens& lens, const ValidateOptions& options,
     report.float_vs_double_max_um = 0;
     for (std::size_t i = 0; i < poly.size(); ++i)
       if (poly[i].valid() && poly_double[i].valid())
-        report.float_vs_double_max_um = std::max(
-            report.float_vs_double_max_um,
-            1000.0 * std::hypot(poly[i].x - poly_double[i].x, poly[i].y - poly_double[i].y));
+        report.float_vs_double_max_um =
+            std::max(report.float_vs_double_max_um,
+                     1000.0 * std::hypot(poly[i].x - poly_double[i].x, poly[i].y - poly_double[i].y));
   }
   return report;
 }

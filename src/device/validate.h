@@ -19,11 +19,11 @@ struct ValidateOptions {
 struct ValidationReport {
   std::string lens, device;
   int degree = 5, num_vars = 4;
-  bool fitted = false;            ///< a fit (compile --fit), not a Taylor expansion
-  double train_rms_um = NAN;      ///< a fit's error on its own training rays (the report's rays are others)
+  bool fitted = false;        ///< a fit (compile --fit), not a Taylor expansion
+  double train_rms_um = NAN;  ///< a fit's error on its own training rays (the report's rays are others)
   bool double_precision = false;
   Accuracy accuracy;
-  std::size_t total_terms = 0;   ///< terms in the ray map, transmittance and apertures
+  std::size_t total_terms = 0;  ///< terms in the ray map, transmittance and apertures
   double compile_ms = 0;
   DeviceTimings exact_timings, poly_timings;
   /// Largest |float kernel - double kernel| image position over the rays both pass (um): what

@@ -33,8 +33,7 @@ static_assert(std::numeric_limits<double>::is_iec559, "the blob stores IEEE-754 
 
 const char* const kMainNames[4] = {"main x", "main y", "main dx", "main dy"};
 
-void check_poly(const SparsePoly& poly, const CompiledLens& lens, const std::string& what,
-                const std::string& where) {
+void check_poly(const SparsePoly& poly, const CompiledLens& lens, const std::string& what, const std::string& where) {
   if (poly.num_vars != lens.num_vars)
     throw Error(where, fmt::format("{} has {} variables, the lens {}", what, poly.num_vars, lens.num_vars));
   const std::size_t n = poly.num_terms();
@@ -54,7 +53,8 @@ void check_poly(const SparsePoly& poly, const CompiledLens& lens, const std::str
       key = (key << 8) | poly.term_exponents(t)[v];
     }
     if (sum > lens.degree)
-      throw Error(where, fmt::format("{} term {}: exponents sum to {}, above the degree {}", what, t, sum, lens.degree));
+      throw Error(where,
+                  fmt::format("{} term {}: exponents sum to {}, above the degree {}", what, t, sum, lens.degree));
     if (!seen.insert(key).second)
       throw Error(where, fmt::format("{} term {}: repeats the exponents of an earlier term", what, t));
   }

@@ -53,7 +53,8 @@ struct Generator {
   Source src;
   std::string out;
 
-  Generator(const CompiledLens& l, const EvalPlan& pl, const Spelling& s, const EmitOptions& o, const std::string& prefix)
+  Generator(const CompiledLens& l, const EvalPlan& pl, const Spelling& s, const EmitOptions& o,
+            const std::string& prefix)
       : lens(l), plan(pl), spelling(s), options(o), p(prefix), P(upper(prefix)), R(P + "_REAL"), src(P, pl) {}
 
   void line(const std::string& s) {
@@ -147,7 +148,8 @@ void Generator::header_comment() {
 }
 
 void Generator::real_type() {
-  if (options.double_precision && spelling.target == Target::opencl) line("#pragma OPENCL EXTENSION cl_khr_fp64 : enable");
+  if (options.double_precision && spelling.target == Target::opencl)
+    line("#pragma OPENCL EXTENSION cl_khr_fp64 : enable");
   line(fmt::format("#ifndef {}", R));
   line(fmt::format("#define {} {}", R, options.double_precision ? "double" : "float"));
   line("#endif");
@@ -180,8 +182,8 @@ void Generator::trace_function() {
   line("  // The input must be a ray.");
   // v - v == 0 exactly when v is finite (NaN and infinities give NaN): plain arithmetic, which
   // vectorises where a call to isfinite() may not.
-  std::string finite = is_finite(ray + "x") + " && " + is_finite(ray + "y") + " && " + is_finite(ray + "dx") +
-                       " && " + is_finite(ray + "dy");
+  std::string finite = is_finite(ray + "x") + " && " + is_finite(ray + "y") + " && " + is_finite(ray + "dx") + " && " +
+                       is_finite(ray + "dy");
   if (nv == 5) finite += " && " + is_finite("dl");
   // Without early returns: every work item runs the same instructions, so an implementation
   // can vectorise across rays (PoCL on the CPU does); a blocked ray only clears `pass`.
@@ -255,7 +257,8 @@ void Generator::trace_function() {
   line("  // The outputs: position and direction on the output plane, and the transmittance.");
   if (plan.symmetric) {
     static const char* const kCoefficients[4] = {"pa", "pb", "da", "db"};
-    for (int k = 0; k < 4; ++k) line(fmt::format("  const {} {} = {};", R, kCoefficients[k], src.sum(plan.outputs[k], "        ")));
+    for (int k = 0; k < 4; ++k)
+      line(fmt::format("  const {} {} = {};", R, kCoefficients[k], src.sum(plan.outputs[k], "        ")));
     line(fmt::format("  const {} out_x = pa * x + pb * dx;", R));
     line(fmt::format("  const {} out_y = pa * y + pb * dy;", R));
     line(fmt::format("  const {} out_dx = da * x + db * dx;", R));
@@ -263,7 +266,8 @@ void Generator::trace_function() {
     line(fmt::format("  const {} out_t = {};", R, src.sum(plan.outputs[4], "        ")));
   } else {
     static const char* const kOutputs[4] = {"out_x", "out_y", "out_dx", "out_dy"};
-    for (int k = 0; k < 4; ++k) line(fmt::format("  const {} {} = {};", R, kOutputs[k], src.sum(plan.outputs[k], "      ")));
+    for (int k = 0; k < 4; ++k)
+      line(fmt::format("  const {} {} = {};", R, kOutputs[k], src.sum(plan.outputs[k], "      ")));
     line(fmt::format("  const {} out_t = {};", R, src.sum(plan.outputs[4], "      ")));
   }
   // A blocked or non-finite ray is NaN, else the outputs.
@@ -284,8 +288,11 @@ void Generator::trace_function() {
 void Generator::batch_function() {
   const bool loops = spelling.target == Target::c;
   const std::string in = loops ? "    " : "  ";  // the body's indent: inside the loop in C
-  line(fmt::format("// One {} per ray: 5 reals in (x, y, dx, dy, lambda_nm), 6 out (x, y, dx, dy, transmittance, valid).",
-                   spelling.target == Target::opencl ? "work item" : loops ? "iteration" : "thread"));
+  line(fmt::format(
+      "// One {} per ray: 5 reals in (x, y, dx, dy, lambda_nm), 6 out (x, y, dx, dy, transmittance, valid).",
+      spelling.target == Target::opencl ? "work item"
+      : loops                           ? "iteration"
+                                        : "thread"));
   line(batch_signature() + " {");
   line(spelling.batch_index);
   line(fmt::format("{}{} in[5], out[4], transmittance;", in, R));

@@ -32,17 +32,13 @@ namespace polyopt {
 ///     points: 5 reals (sensor x, y, stop u, v, lambda_nm), out: 7 (ray x, y,
 ///     dx, dy, weight, status, iterations).
 /// Without a stop it returns a comment saying so.
-std::string emit_sampling(const CompiledLens &lens, const Spelling &spelling,
-                          const std::string &prefix, const std::string &macro);
+std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, const std::string& prefix,
+                          const std::string& macro);
 /// The same for OpenCL C.
-std::string emit_sampling_opencl(const CompiledLens &lens,
-                                 const std::string &prefix,
-                                 const std::string &macro);
+std::string emit_sampling_opencl(const CompiledLens& lens, const std::string& prefix, const std::string& macro);
 /// The declarations of the sampling entry points, for the C target's header
 /// ("" without a stop).
-std::string sampling_declarations(const CompiledLens &lens,
-                                  const Spelling &spelling,
-                                  const std::string &prefix,
-                                  const std::string &macro);
+std::string sampling_declarations(const CompiledLens& lens, const Spelling& spelling, const std::string& prefix,
+                                  const std::string& macro);
 
-} // namespace polyopt
+}  // namespace polyopt

@@ -13,11 +13,12 @@ namespace {
 // The whole difference between the targets. The batch entry is the only structural one: a GPU
 // gives each ray a thread (its index from the launch), C loops over the rays itself.
 const Spelling kSpellings[] = {
-    {Target::opencl, "opencl", "OpenCL C 1.2", "static inline", "static inline", "__global ", "",
-     "__kernel void", "  const size_t i = get_global_id(0);\n  if (n_rays <= 0 || i >= (size_t)n_rays) return;", ""},
+    {Target::opencl, "opencl", "OpenCL C 1.2", "static inline", "static inline", "__global ", "", "__kernel void",
+     "  const size_t i = get_global_id(0);\n  if (n_rays <= 0 || i >= (size_t)n_rays) return;", ""},
     {Target::cuda, "cuda", "CUDA C++", "__host__ __device__ __forceinline__", "__host__ __device__ __forceinline__", "",
      "__restrict__ ", "static __global__ void",
-     "  const long long i = (long long)blockIdx.x * blockDim.x + threadIdx.x;\n  if (n_rays <= 0 || i >= (long long)n_rays) return;",
+     "  const long long i = (long long)blockIdx.x * blockDim.x + threadIdx.x;\n  if (n_rays <= 0 || i >= (long "
+     "long)n_rays) return;",
      ""},
     {Target::c, "c", "C99", "", "static inline", "", "{P}_RESTRICT ", "void",
      "  long long i;\n  for (i = 0; i < n_rays; ++i) {", "  }"},

@@ -99,7 +99,8 @@ std::vector<OpticalMaterial> parse_agf(const std::string& bytes, const std::stri
     if (!g.has_cd) throw Error(at, "glass " + g.name + " has no CD record (dispersion coefficients)");
     Formula f;
     if (!convert(g.formula, g.cd, f))
-      throw Error(at, fmt::format("glass {}: dispersion formula {} is not an AGF formula (1 to 13)", g.name, g.formula));
+      throw Error(at,
+                  fmt::format("glass {}: dispersion formula {} is not an AGF formula (1 to 13)", g.name, g.formula));
     std::sort(g.extinction.begin(), g.extinction.end());
     OpticalMaterial m = OpticalMaterial::catalogue_glass(maker, g.name, f.formula, f.coefficients, g.min_um * 1e3,
                                                          g.max_um * 1e3, g.extinction);
@@ -127,7 +128,8 @@ std::vector<OpticalMaterial> parse_agf(const std::string& bytes, const std::stri
       if (k >= w.size()) throw Error(at, w[0] + " record has too few values");
       char* e = nullptr;
       const double v = std::strtod(w[k].c_str(), &e);
-      if (e != w[k].c_str() + w[k].size() || !std::isfinite(v)) throw Error(at, w[0] + ": '" + w[k] + "' is not a number");
+      if (e != w[k].c_str() + w[k].size() || !std::isfinite(v))
+        throw Error(at, w[0] + ": '" + w[k] + "' is not a number");
       return v;
     };
     const std::string key = w[0];
@@ -143,8 +145,8 @@ std::vector<OpticalMaterial> parse_agf(const std::string& bytes, const std::stri
       g.nd = w.size() > 4 ? number(4) : NAN;
       g.line = line_number;
       open = true;
-    } else if (key == "CD" || key == "LD" || key == "IT" || key == "TD" || key == "ED" || key == "OD" ||
-               key == "BD" || key == "GC") {
+    } else if (key == "CD" || key == "LD" || key == "IT" || key == "TD" || key == "ED" || key == "OD" || key == "BD" ||
+               key == "GC") {
       if (!open) throw Error(at, key + " record before the first glass (NM)");
       if (key == "CD") {
         g.cd.assign(13, 0.0);
@@ -154,7 +156,8 @@ std::vector<OpticalMaterial> parse_agf(const std::string& bytes, const std::stri
         g.min_um = number(1);
         g.max_um = number(2);
         if (!(g.min_um > 0 && g.max_um > g.min_um))
-          throw Error(at, fmt::format("LD: the wavelength range must be 0 < min < max, got {} to {} um", g.min_um, g.max_um));
+          throw Error(
+              at, fmt::format("LD: the wavelength range must be 0 < min < max, got {} to {} um", g.min_um, g.max_um));
       } else if (key == "IT" && w.size() >= 4) {
         // Internal transmittance tau over a thickness d (mm) at L (um): tau = exp(-4 pi k d / L).
         const double lambda_um = number(1), tau = number(2), d_mm = number(3);

@@ -28,8 +28,7 @@ namespace {
 // "MAKER:" prefix means the first maker of this list that has it: SCHOTT's names are the
 // historical reference that the others copied, then the rest in the catalogue's own order.
 // "CDGM:F2" or "HIKARI:F2" select the others.
-constexpr std::array<std::string_view, 6> kMakerPreference = {"SCHOTT", "OHARA", "HOYA",
-                                                               "CDGM",   "HIKARI", "SUMITA"};
+constexpr std::array<std::string_view, 6> kMakerPreference = {"SCHOTT", "OHARA", "HOYA", "CDGM", "HIKARI", "SUMITA"};
 
 std::size_t maker_rank(std::string_view maker) {
   const auto it = std::find(kMakerPreference.begin(), kMakerPreference.end(), maker);
@@ -92,7 +91,7 @@ struct CatalogueLoader {
 namespace {
 
 struct Catalogue {
-  std::vector<OpticalMaterial> glasses;  // catalogue order
+  std::vector<OpticalMaterial> glasses;      // catalogue order
   std::vector<std::string> qualified_names;  // "MAKER:NAME", catalogue order
   // lookup key -> indices into `glasses`, in kMakerPreference order
   std::unordered_map<std::string, std::vector<std::size_t>> by_key;

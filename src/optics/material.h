@@ -114,8 +114,7 @@ T OpticalMaterial::index(const T& lambda_nm) const {
   using std::sqrt;
   const auto& c = coefficients_;
   switch (formula_) {
-    case DispersionFormula::constant:
-      return lambda_nm * 0.0 + c[0];
+    case DispersionFormula::constant: return lambda_nm * 0.0 + c[0];
     case DispersionFormula::cauchy: {
       const T L = lambda_nm * 1e-3;
       return c[0] + c[1] / (L * L);

@@ -10,8 +10,8 @@ namespace polyopt {
 void transfer_matrices(const Lens& lens, std::size_t count, double lambda_nm, TransferMatrix& mx, TransferMatrix& my) {
   Lens part = lens;
   part.surfaces.resize(count);
-  PlaneRay<Poly4d> ray{Poly4d::variable(0, 1), Poly4d::variable(1, 1), Poly4d::variable(2, 1),
-                       Poly4d::variable(3, 1), 1.0};
+  PlaneRay<Poly4d> ray{Poly4d::variable(0, 1), Poly4d::variable(1, 1), Poly4d::variable(2, 1), Poly4d::variable(3, 1),
+                       1.0};
   auto index = [lambda_nm](const OpticalMaterial& m) { return Poly4d(m.get_index(lambda_nm)); };
   auto no_rims = [](std::size_t, const Poly4d&, const Poly4d&) { return BlockReason::none; };
   Poly4d transmittance;
@@ -26,8 +26,8 @@ std::size_t find_aperture_stop(const Lens& lens, double lambda_nm) {
   // One paraxial trace records, at every surface, the linear part of the ray height in the
   // input height (A) and slope (B), for both sections.
   std::vector<std::array<double, 4>> heights(lens.surfaces.size(), {0, 0, 0, 0});
-  PlaneRay<Poly4d> ray{Poly4d::variable(0, 1), Poly4d::variable(1, 1), Poly4d::variable(2, 1),
-                       Poly4d::variable(3, 1), 1.0};
+  PlaneRay<Poly4d> ray{Poly4d::variable(0, 1), Poly4d::variable(1, 1), Poly4d::variable(2, 1), Poly4d::variable(3, 1),
+                       1.0};
   auto index = [lambda_nm](const OpticalMaterial& m) { return Poly4d(m.get_index(lambda_nm)); };
   auto c = [](const Poly4d& p, int var) { return p.degree() >= 1 ? p[1 + var] : 0.0; };
   auto record = [&](std::size_t i, const Poly4d& x, const Poly4d& y) {

@@ -47,16 +47,16 @@ struct TransferMatrix {
 /// Paraxial data of one section. Distances are in mm along z; a sign follows +z.
 struct SectionData {
   TransferMatrix matrix;
-  double efl = INFINITY;               ///< effective focal length (-1/C); infinite when afocal
-  double bfl = INFINITY;               ///< last vertex to the back focal point (object at infinity)
-  double ffl = INFINITY;               ///< first vertex to the front focal point (negative: before it)
-  double front_principal = NAN;        ///< first vertex to the front principal plane
-  double back_principal = NAN;         ///< last vertex to the back principal plane
-  double image_distance = INFINITY;    ///< last vertex to the image of the object (given distance)
-  double magnification = 0;            ///< lateral magnification for that object
-  double entrance_pupil = NAN;         ///< first vertex to the entrance pupil
+  double efl = INFINITY;             ///< effective focal length (-1/C); infinite when afocal
+  double bfl = INFINITY;             ///< last vertex to the back focal point (object at infinity)
+  double ffl = INFINITY;             ///< first vertex to the front focal point (negative: before it)
+  double front_principal = NAN;      ///< first vertex to the front principal plane
+  double back_principal = NAN;       ///< last vertex to the back principal plane
+  double image_distance = INFINITY;  ///< last vertex to the image of the object (given distance)
+  double magnification = 0;          ///< lateral magnification for that object
+  double entrance_pupil = NAN;       ///< first vertex to the entrance pupil
   double entrance_pupil_semi_diameter = NAN;
-  double f_number = NAN;               ///< efl / entrance pupil diameter
+  double f_number = NAN;  ///< efl / entrance pupil diameter
 };
 
 struct ParaxialData {

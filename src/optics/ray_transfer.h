@@ -28,17 +28,21 @@ struct PlaneRay {
 /// What an interface step reports besides the new ray.
 template <class T>
 struct InterfaceHit {
-  T x, y;            ///< where the ray meets the surface (for the rim test)
-  T transmittance;   ///< Fresnel transmittance of this interface (1 for mirrors)
+  T x, y;           ///< where the ray meets the surface (for the rim test)
+  T transmittance;  ///< Fresnel transmittance of this interface (1 for mirrors)
 };
 
 namespace transfer {
 
 inline double sign_of(double v) { return v < 0 ? -1.0 : 1.0; }
 template <class T>
-double sign_of(const T& v) { return constant_part(v) < 0 ? -1.0 : 1.0; }
+double sign_of(const T& v) {
+  return constant_part(v) < 0 ? -1.0 : 1.0;
+}
 template <class T>
-bool finite(const T& v) { return std::isfinite(constant_part(v)); }
+bool finite(const T& v) {
+  return std::isfinite(constant_part(v));
+}
 
 template <class T>
 T sqrt_of(const T& v) {

@@ -18,15 +18,15 @@ enum class Profile {
 };
 
 struct Surface {
-  double radius = 0.0;          ///< mm, 0 = flat
-  double thickness = 0.0;       ///< mm to the next surface (signed: negative after a mirror)
-  double semi_diameter = 0.0;   ///< clear radius, mm (> 0)
-  double conic = 0.0;           ///< k
-  std::vector<double> aspheric; ///< A4, A6, A8, ... (mm^-3, mm^-5, ...)
+  double radius = 0.0;           ///< mm, 0 = flat
+  double thickness = 0.0;        ///< mm to the next surface (signed: negative after a mirror)
+  double semi_diameter = 0.0;    ///< clear radius, mm (> 0)
+  double conic = 0.0;            ///< k
+  std::vector<double> aspheric;  ///< A4, A6, A8, ... (mm^-3, mm^-5, ...)
   Profile profile = Profile::rotational;
-  bool stop = false;            ///< the aperture stop (a plane with a radius)
-  bool reflect = false;         ///< a mirror
-  OpticalMaterial material;     ///< the medium after the surface
+  bool stop = false;         ///< the aperture stop (a plane with a radius)
+  bool reflect = false;      ///< a mirror
+  OpticalMaterial material;  ///< the medium after the surface
 
   double curvature() const { return radius == 0.0 ? 0.0 : 1.0 / radius; }
   /// Whether a ray meeting the surface at (x, y) passes its rim (a point exactly on it passes; NaN fails).
@@ -37,8 +37,8 @@ struct Surface {
 struct Lens {
   std::string name;
   std::string source;
-  double focal_length_mm = 0.0;     ///< nominal, informative (0 = not given); the y section
-  double focal_length_x_mm = 0.0;   ///< nominal x-section focal length of an anamorphic lens (0 = same)
+  double focal_length_mm = 0.0;    ///< nominal, informative (0 = not given); the y section
+  double focal_length_x_mm = 0.0;  ///< nominal x-section focal length of an anamorphic lens (0 = same)
   double wavelength_nm = 550.0;
   double object_distance_mm = 0.0;  ///< distance from the object to the first vertex; 0 = infinity
   bool object_at_infinity = true;

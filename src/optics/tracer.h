@@ -14,12 +14,12 @@ namespace polyopt {
 
 enum class BlockReason {
   none = 0,
-  miss = 1,                      ///< the ray does not meet the surface
+  miss = 1,  ///< the ray does not meet the surface
   total_internal_reflection = 2,
-  rim = 3,                       ///< outside the surface's semi-diameter
-  stop = 4,                      ///< outside the aperture stop
-  newton = 5,                    ///< the asphere intersection did not converge
-  invalid_ray = 6,               ///< dx^2 + dy^2 >= 1 or a non-finite input
+  rim = 3,          ///< outside the surface's semi-diameter
+  stop = 4,         ///< outside the aperture stop
+  newton = 5,       ///< the asphere intersection did not converge
+  invalid_ray = 6,  ///< dx^2 + dy^2 >= 1 or a non-finite input
 };
 
 const char* to_string(BlockReason reason);
@@ -36,7 +36,7 @@ struct TraceResult {
   double x = NAN, y = NAN, dx = NAN, dy = NAN;
   double transmittance = NAN;  ///< product of Fresnel transmittances (times cos at the image with lambert)
   BlockReason reason = BlockReason::none;
-  int surface = -1;            ///< index of the blocking surface, -1 when none
+  int surface = -1;  ///< index of the blocking surface, -1 when none
   bool valid() const { return reason == BlockReason::none; }
 };
 

@@ -53,9 +53,7 @@ void Axes::equal_aspect() {
   }
 }
 
-bool Axes::inside(double x, double y) const {
-  return x >= x_.lo && x <= x_.hi && y >= y_.lo && y <= y_.hi;
-}
+bool Axes::inside(double x, double y) const { return x >= x_.lo && x <= x_.hi && y >= y_.lo && y <= y_.hi; }
 
 void Axes::frame(const std::string& x_label, const std::string& y_label, const std::string& title) {
   const svg::Style grid{"#e4e4e4", "none", 0.7};
@@ -91,8 +89,10 @@ bool clip(std::array<double, 2>& a, std::array<double, 2>& b, Range x, Range y) 
       continue;
     }
     const double t = q[i] / p[i];
-    if (p[i] < 0) t0 = std::max(t0, t);
-    else t1 = std::min(t1, t);
+    if (p[i] < 0)
+      t0 = std::max(t0, t);
+    else
+      t1 = std::min(t1, t);
   }
   if (t0 > t1) return false;
   const std::array<double, 2> a0 = a;
@@ -154,13 +154,21 @@ std::string wavelength_colour(double lambda) {
   // Piecewise-linear hue of the visible spectrum, darkened to read on white.
   double r = 0, g = 0, b = 0;
   if (lambda < 490) {
-    r = 0.2; g = 0.25 + (lambda - 400) / 90 * 0.4; b = 0.9;
+    r = 0.2;
+    g = 0.25 + (lambda - 400) / 90 * 0.4;
+    b = 0.9;
   } else if (lambda < 560) {
-    r = 0.1; g = 0.6; b = 0.9 - (lambda - 490) / 70 * 0.8;
+    r = 0.1;
+    g = 0.6;
+    b = 0.9 - (lambda - 490) / 70 * 0.8;
   } else if (lambda < 600) {
-    r = 0.1 + (lambda - 560) / 40 * 0.8; g = 0.6; b = 0.1;
+    r = 0.1 + (lambda - 560) / 40 * 0.8;
+    g = 0.6;
+    b = 0.1;
   } else {
-    r = 0.85; g = std::max(0.1, 0.6 - (lambda - 600) / 100 * 0.5); b = 0.1;
+    r = 0.85;
+    g = std::max(0.1, 0.6 - (lambda - 600) / 100 * 0.5);
+    b = 0.1;
   }
   auto c = [](double v) { return static_cast<int>(std::lround(255 * std::clamp(v, 0.0, 1.0))); };
   return fmt::format("#{:02x}{:02x}{:02x}", c(r), c(g), c(b));

@@ -35,7 +35,8 @@ Plot draw_distortion(const PlotInput& in) {
   const double left = 70, top = 60, panel = 400;
   svg::Document doc(left + 2 * panel + 120, top + panel + 80);
   doc.title(lens.name + ": distortion");
-  doc.text({doc.width() / 2, 22}, fmt::format("{}: distortion at {:.1f} nm", lens.name, lambda), {14, "middle", "#222", true});
+  doc.text({doc.width() / 2, 22}, fmt::format("{}: distortion at {:.1f} nm", lens.name, lambda),
+           {14, "middle", "#222", true});
 
   // The grid: rows and columns of paraxial image points over the sensor.
   std::vector<std::vector<ChiefPair>> grid(kGrid, std::vector<ChiefPair>(kGrid));
@@ -109,7 +110,8 @@ Plot draw_distortion(const PlotInput& in) {
 
   json curve_json = json::array();
   for (std::size_t k = 0; k < exact_curve.size(); ++k)
-    curve_json.push_back(json{{"field", exact_curve[k][0]}, {"exact_percent", finite_or_null(exact_curve[k][1])},
+    curve_json.push_back(json{{"field", exact_curve[k][0]},
+                              {"exact_percent", finite_or_null(exact_curve[k][1])},
                               {"poly_percent", finite_or_null(poly_curve[k][1])}});
   Plot plot;
   plot.data = json{{"kind", "distortion"}, {"lens", lens.name}, {"grid", points}, {"curve", curve_json}};

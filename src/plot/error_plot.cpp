@@ -57,9 +57,12 @@ Plot draw_error(const PlotInput& in) {
       }
     }
   // A logarithmic scale over whole decades that holds every error found.
-  double decade_lo = std::isfinite(lo) ? std::floor(std::log10(lo)) : -3, decade_hi = hi > 0 ? std::ceil(std::log10(hi)) : 0;
+  double decade_lo = std::isfinite(lo) ? std::floor(std::log10(lo)) : -3,
+         decade_hi = hi > 0 ? std::ceil(std::log10(hi)) : 0;
   if (decade_hi <= decade_lo) decade_hi = decade_lo + 1;
-  auto colour_of = [&](double um) { return ramp_colour((std::log10(std::max(um, 1e-4)) - decade_lo) / (decade_hi - decade_lo)); };
+  auto colour_of = [&](double um) {
+    return ramp_colour((std::log10(std::max(um, 1e-4)) - decade_lo) / (decade_hi - decade_lo));
+  };
 
   const double left = 80, top = 70, w = 360, h = 300, gap = 90;
   svg::Document doc(left + 2 * w + gap + 130, top + h + 100);
@@ -86,15 +89,16 @@ Plot draw_error(const PlotInput& in) {
     ax.frame("field (fraction of " + fmt::format("{:.2f}", field) + " mm)",
              section == 0 ? "py (normalised pupil)" : "px (normalised pupil)",
              section == 0 ? "tangential rays" : "sagittal rays");
-    out_maps.push_back(json{{"section", section == 0 ? "tangential" : "sagittal"}, {"field_cells", kFieldCells},
-                            {"pupil_cells", kPupilCells}, {"error_um", values}});
+    out_maps.push_back(json{{"section", section == 0 ? "tangential" : "sagittal"},
+                            {"field_cells", kFieldCells},
+                            {"pupil_cells", kPupilCells},
+                            {"error_um", values}});
   }
   // The colour bar, one band per tenth of a decade, labelled at each decade.
   const double bx = left + 2 * w + gap + 20, bw = 18;
   const int bands = static_cast<int>(10 * (decade_hi - decade_lo));
   for (int b = 0; b < bands; ++b)
-    doc.rect({bx, top + h - (b + 1) * h / bands}, bw, h / bands + 0.3,
-             {"none", ramp_colour((b + 0.5) / bands)});
+    doc.rect({bx, top + h - (b + 1) * h / bands}, bw, h / bands + 0.3, {"none", ramp_colour((b + 0.5) / bands)});
   doc.rect({bx, top}, bw, h, {"#444", "none", 1});
   for (double d = decade_lo; d <= decade_hi + 1e-9; d += 1) {
     const double y = top + h - (d - decade_lo) / (decade_hi - decade_lo) * h;
@@ -111,14 +115,22 @@ Plot draw_error(const PlotInput& in) {
   doc.text({left + 378, ly + 2}, "ray not aimed", {11});
   const double rms = count ? std::sqrt(sum2 / count) : NAN;
   doc.text({left, ly + 26},
-           count ? fmt::format("{} rays: RMS {:.3g} \u00b5m, max {:.3g} \u00b5m; colour scale {:g} to {:g} \u00b5m (logarithmic)",
-                               count, rms, hi, std::pow(10.0, decade_lo), std::pow(10.0, decade_hi))
-                 : std::string("no ray passes both the exact tracer and the polynomials"),
+           count
+               ? fmt::format(
+                     "{} rays: RMS {:.3g} \u00b5m, max {:.3g} \u00b5m; colour scale {:g} to {:g} \u00b5m (logarithmic)",
+                     count, rms, hi, std::pow(10.0, decade_lo), std::pow(10.0, decade_hi))
+               : std::string("no ray passes both the exact tracer and the polynomials"),
            {11});
   Plot plot;
-  plot.data = json{{"kind", "error"}, {"lens", lens.name}, {"method", in.compiled->domain.fitted ? "fit" : "taylor"},
-                   {"degree", in.compiled->degree}, {"rays", count}, {"rms_um", finite_or_null(rms)},
-                   {"max_um", hi}, {"scale_um", {std::pow(10.0, decade_lo), std::pow(10.0, decade_hi)}}, {"maps", out_maps}};
+  plot.data = json{{"kind", "error"},
+                   {"lens", lens.name},
+                   {"method", in.compiled->domain.fitted ? "fit" : "taylor"},
+                   {"degree", in.compiled->degree},
+                   {"rays", count},
+                   {"rms_um", finite_or_null(rms)},
+                   {"max_um", hi},
+                   {"scale_um", {std::pow(10.0, decade_lo), std::pow(10.0, decade_hi)}},
+                   {"maps", out_maps}};
   plot.svg = doc.file();
   plot.svg_element = doc.element();
   return plot;

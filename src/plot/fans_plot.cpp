@@ -85,8 +85,10 @@ Plot draw_fans(const PlotInput& in) {
         }
         jc.push_back(json{{"wavelength_nm", c.lambda}, {"exact_um", ex}, {"poly_um", po}});
       }
-      if (!ref.valid()) doc.text({x0 + cell_w / 2 - 20, y0 + cell_h / 2}, "chief ray blocked", {11, "middle", "#d2442f"});
-      fans.push_back(json{{"field", kFields[f]}, {"section", section == 0 ? "tangential" : "sagittal"}, {"curves", jc}});
+      if (!ref.valid())
+        doc.text({x0 + cell_w / 2 - 20, y0 + cell_h / 2}, "chief ray blocked", {11, "middle", "#d2442f"});
+      fans.push_back(
+          json{{"field", kFields[f]}, {"section", section == 0 ? "tangential" : "sagittal"}, {"curves", jc}});
     }
   }
   plot.data["fans"] = fans;

@@ -17,8 +17,7 @@ double full_field_mm(const Lens& lens, int axis) {
   return (axis == 0 ? lens.sensor_width_mm : lens.sensor_height_mm) / 2;
 }
 
-FieldBeam::FieldBeam(const Lens& lens, double hx, double hy, double lambda, double image_distance,
-                     bool paraxial_field)
+FieldBeam::FieldBeam(const Lens& lens, double hx, double hy, double lambda, double image_distance, bool paraxial_field)
     : stop_(std::make_shared<StopTracer>(lens)), lambda_(lambda) {
   const ParaxialData para = paraxial(lens, lambda);
   if (lens.object_at_infinity) {
@@ -26,7 +25,8 @@ FieldBeam::FieldBeam(const Lens& lens, double hx, double hy, double lambda, doub
     double dx = 0, dy = 0;
     if (paraxial_field) {
       // Paraxially a parallel beam of slope tan(theta) is imaged at h = efl tan(theta).
-      const double tx = std::isfinite(para.x.efl) ? hx / para.x.efl : 0, ty = std::isfinite(para.y.efl) ? hy / para.y.efl : 0;
+      const double tx = std::isfinite(para.x.efl) ? hx / para.x.efl : 0,
+                   ty = std::isfinite(para.y.efl) ? hy / para.y.efl : 0;
       const double n = std::sqrt(1 + tx * tx + ty * ty);
       dx = tx / n;
       dy = ty / n;

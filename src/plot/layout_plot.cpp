@@ -26,8 +26,8 @@ double section_sag(const Surface& s, int axis, double t) {
 struct SectionGeometry {
   std::vector<double> vertex_z;  ///< mm, first vertex at 0
   double image_z = 0;
-  double lead = 0;               ///< how far before the first vertex the rays are drawn from
-  double half_height = 0;        ///< mm, what the panel must show either side of the axis
+  double lead = 0;         ///< how far before the first vertex the rays are drawn from
+  double half_height = 0;  ///< mm, what the panel must show either side of the axis
 };
 
 SectionGeometry section_geometry(const Lens& lens, double image_distance, int axis) {
@@ -86,17 +86,20 @@ Plot draw_layout(const PlotInput& in) {
     const SectionGeometry& g = geometry[k];
     const char* axis_name = axis == 0 ? "x" : "y";
     const double z_lo = std::min(-g.lead, g.image_z), z_hi = std::max(g.vertex_z.back(), g.image_z);
-    Axes ax(doc, left, top, panel_w, panel_h[k], padded({z_lo, z_hi}, 0.03), {-1.1 * g.half_height, 1.1 * g.half_height});
+    Axes ax(doc, left, top, panel_w, panel_h[k], padded({z_lo, z_hi}, 0.03),
+            {-1.1 * g.half_height, 1.1 * g.half_height});
     ax.equal_aspect();
     ax.frame("z (mm)", fmt::format("{} (mm)", axis_name),
-             fmt::format("{}-z section{}", axis_name, axes.size() > 1 ? (axis == 1 ? " (y: vertical)" : " (x: horizontal)") : ""));
+             fmt::format("{}-z section{}", axis_name,
+                         axes.size() > 1 ? (axis == 1 ? " (y: vertical)" : " (x: horizontal)") : ""));
     ax.line(ax.x_range().lo, 0, ax.x_range().hi, 0, {"#999", "none", 0.8, 1, "8 3 2 3"});
 
     // Glass between the faces of each element, then the faces themselves. A face that is flat in
     // this section (a plane, or a cylinder seen across its axis) needs only its two ends.
     auto samples_of = [axis](const Surface& s) {
       const bool flat = s.radius == 0 && !s.is_aspheric();
-      const bool across = (s.profile == Profile::cylindrical_x && axis == 1) || (s.profile == Profile::cylindrical_y && axis == 0);
+      const bool across =
+          (s.profile == Profile::cylindrical_x && axis == 1) || (s.profile == Profile::cylindrical_y && axis == 0);
       return flat || across ? 1 : 20;
     };
     for (std::size_t i = 0; i + 1 < lens.surfaces.size(); ++i) {

@@ -19,7 +19,7 @@ using json = nlohmann::ordered_json;
 /// What a plot drew: the SVG, and the geometry behind it (data units and canvas px) for tests
 /// and for `polyopt plot --json`.
 struct Plot {
-  std::string svg;  ///< a complete SVG document
+  std::string svg;          ///< a complete SVG document
   std::string svg_element;  ///< the <svg> element alone, for inlining
   json data;
 };

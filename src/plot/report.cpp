@@ -10,7 +10,8 @@ namespace polyopt::plot {
 namespace {
 
 std::string number(double v, const char* format = "{:.4g}") {
-  return std::isfinite(v) ? fmt::format(format, v) : (std::isnan(v) ? "&ndash;" : (v > 0 ? "&infin;" : "&minus;&infin;"));
+  return std::isfinite(v) ? fmt::format(format, v)
+                          : (std::isnan(v) ? "&ndash;" : (v > 0 ? "&infin;" : "&minus;&infin;"));
 }
 
 std::string row(const std::vector<std::string>& cells, const char* tag = "td") {
@@ -25,7 +26,9 @@ std::string material_name(const OpticalMaterial& m) {
 }
 
 std::string profile_name(const Surface& s) {
-  std::string p = s.profile == Profile::cylindrical_x ? "cylinder x" : s.profile == Profile::cylindrical_y ? "cylinder y" : "";
+  std::string p = s.profile == Profile::cylindrical_x   ? "cylinder x"
+                  : s.profile == Profile::cylindrical_y ? "cylinder y"
+                                                        : "";
   if (s.conic != 0) p += (p.empty() ? "" : ", ") + fmt::format("k = {:g}", s.conic);
   if (s.is_aspheric()) p += (p.empty() ? "" : ", ") + fmt::format("{} aspheric terms", s.aspheric.size());
   if (s.reflect) p += (p.empty() ? "" : ", ") + std::string("mirror");
@@ -33,8 +36,8 @@ std::string profile_name(const Surface& s) {
 }
 
 std::string prescription_table(const Lens& lens, double lambda) {
-  std::string t = "<table>\n" + row({"#", "radius (mm)", "thickness (mm)", "material after", fmt::format("n at {:.1f} nm", lambda),
-                                     "semi-diameter (mm)", "shape"},
+  std::string t = "<table>\n" + row({"#", "radius (mm)", "thickness (mm)", "material after",
+                                     fmt::format("n at {:.1f} nm", lambda), "semi-diameter (mm)", "shape"},
                                     "th");
   for (std::size_t i = 0; i < lens.surfaces.size(); ++i) {
     const Surface& s = lens.surfaces[i];
@@ -64,16 +67,18 @@ std::string compile_table(const CompiledLens& c) {
   std::size_t main_terms = 0;
   for (const auto& p : c.main) main_terms += p.num_terms();
   std::string t = "<table class=\"facts\">\n";
-  t += row({"method", c.domain.fitted ? "least-squares fit to exactly traced rays" : "Taylor expansion about the axis"});
+  t +=
+      row({"method", c.domain.fitted ? "least-squares fit to exactly traced rays" : "Taylor expansion about the axis"});
   t += row({"degree", std::to_string(c.degree)});
   t += row({"variables", c.num_vars == 5 ? "x, y, dx, dy, &lambda; &minus; &lambda;0" : "x, y, dx, dy"});
   t += row({"&lambda;0", fmt::format("{:.2f} nm", c.wavelength_nm)});
-  t += row({"terms", fmt::format("{} total: {} ray map, {} transmittance, {} in {} aperture tests", total_terms(c), main_terms,
-                                 c.modulation.num_terms(), aperture_terms(c), c.apertures.size())});
+  t += row({"terms", fmt::format("{} total: {} ray map, {} transmittance, {} in {} aperture tests", total_terms(c),
+                                 main_terms, c.modulation.num_terms(), aperture_terms(c), c.apertures.size())});
   t += row({"image plane", fmt::format("{:.4f} mm after the last vertex", c.image_distance_mm)});
   t += row({"compile time", fmt::format("{:.1f} ms", 1000 * c.compile_seconds)});
   if (c.domain.fitted) {
-    t += row({"training", fmt::format("{} rays, RMS {} &micro;m on them", c.fit.train_rays, number(c.fit.train_rms_um))});
+    t += row(
+        {"training", fmt::format("{} rays, RMS {} &micro;m on them", c.fit.train_rays, number(c.fit.train_rms_um))});
     t += row({"domain", svg::escape(c.domain.describe(c.num_vars))});
   }
   return t + "</table>\n";
@@ -84,8 +89,8 @@ std::string accuracy_table(const Accuracy& a) {
                                      "RMS direction", "max transmittance error"},
                                     "th");
   auto zone = [&](const char* name, const ZoneErrors& z) {
-    t += row({name, std::to_string(z.rays), number(z.rms_position_um), number(z.p99_position_um), number(z.max_position_um),
-              number(z.rms_direction, "{:.3g}"), number(z.max_transmittance, "{:.3g}")});
+    t += row({name, std::to_string(z.rays), number(z.rms_position_um), number(z.p99_position_um),
+              number(z.max_position_um), number(z.rms_direction, "{:.3g}"), number(z.max_transmittance, "{:.3g}")});
   };
   zone("0&ndash;50 %", a.zones[0]);
   zone("50&ndash;80 %", a.zones[1]);
@@ -93,8 +98,9 @@ std::string accuracy_table(const Accuracy& a) {
   zone("0&ndash;80 %", a.inner);
   zone("all", a.all);
   t += "</table>\n";
-  t += fmt::format("<p>{} rays: the exact tracer passes {}, the polynomials {}; vignetting agrees for {:.2f} % of them.</p>\n",
-                   a.rays, a.valid_reference, a.valid_test, 100 * a.vignetting_agreement);
+  t += fmt::format(
+      "<p>{} rays: the exact tracer passes {}, the polynomials {}; vignetting agrees for {:.2f} % of them.</p>\n",
+      a.rays, a.valid_reference, a.valid_test, 100 * a.vignetting_agreement);
   return t;
 }
 
@@ -107,7 +113,8 @@ std::string html_report(const ReportInput& in) {
   std::string h = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";
   h += "<title>" + name + ": polyopt report</title>\n";
   h += "<style>\n"
-       "body { font-family: Helvetica, Arial, sans-serif; color: #222; margin: 2em auto; max-width: 1000px; padding: 0 1em; }\n"
+       "body { font-family: Helvetica, Arial, sans-serif; color: #222; margin: 2em auto; max-width: 1000px; padding: 0 "
+       "1em; }\n"
        "table { border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.9em; }\n"
        "th, td { border-bottom: 1px solid #ddd; padding: 0.25em 0.7em; text-align: right; }\n"
        "th { background: #f2f2f2; } td:first-child, th:first-child { text-align: left; }\n"
@@ -120,7 +127,8 @@ std::string html_report(const ReportInput& in) {
   h += "<h1>" + name + "</h1>\n";
   if (!lens.source.empty()) h += "<p class=\"source\">" + svg::escape(lens.source) + "</p>\n";
   h += fmt::format("<p>Sensor {:.2f} &times; {:.2f} mm; object {}.</p>\n", lens.sensor_width_mm, lens.sensor_height_mm,
-                   lens.object_at_infinity ? std::string("at infinity") : fmt::format("{:.2f} mm before the first vertex", lens.object_distance_mm));
+                   lens.object_at_infinity ? std::string("at infinity")
+                                           : fmt::format("{:.2f} mm before the first vertex", lens.object_distance_mm));
   h += "<h2>Prescription</h2>\n" + prescription_table(lens, c.wavelength_nm);
   h += fmt::format("<h2>Paraxial data at {:.2f} nm</h2>\n", c.wavelength_nm) + paraxial_table(c.paraxial);
   h += "<h2>Compiled polynomials</h2>\n" + compile_table(c);

@@ -28,7 +28,7 @@ std::vector<std::array<double, 2>> hexapolar(int rings) {
 
 struct Spot {
   std::vector<std::array<double, 2>> exact, poly;  ///< image points, mm
-  double cx = NAN, cy = NAN;                        ///< centroid of the exact spot, mm
+  double cx = NAN, cy = NAN;                       ///< centroid of the exact spot, mm
   double rms_exact_um = NAN, rms_poly_um = NAN;
 };
 
@@ -71,7 +71,8 @@ Plot draw_spots(const PlotInput& in) {
   doc.circle({left + 70, 44}, 3, {"#d2442f", "none", 1});
   doc.text({left + 78, 48}, "polynomial", {11});
   doc.circle({left + 170, 44}, 5, {"#888", "none", 1, 1, "3 2"});
-  doc.text({left + 180, 48}, na > 0 ? fmt::format("Airy disc (image NA {:.3f})", na) : "Airy disc: no on-axis NA", {11});
+  doc.text({left + 180, 48}, na > 0 ? fmt::format("Airy disc (image NA {:.3f})", na) : "Airy disc: no on-axis NA",
+           {11});
 
   Plot plot;
   plot.data = json{{"kind", "spots"}, {"lens", lens.name}, {"image_na", na}};
@@ -112,13 +113,18 @@ Plot draw_spots(const PlotInput& in) {
         ax.dot(u, v, 2.4, {"#d2442f", "none", 0.8});
       }
       std::string note = spot.exact.empty() ? "no exact ray passes"
-                                            : fmt::format("RMS {:.3g} \u00b5m exact, {:.3g} \u00b5m poly", spot.rms_exact_um,
-                                                          spot.rms_poly_um);
+                                            : fmt::format("RMS {:.3g} \u00b5m exact, {:.3g} \u00b5m poly",
+                                                          spot.rms_exact_um, spot.rms_poly_um);
       doc.text({x0 + 20 + panel / 2, y0 + 20 + panel + 46}, note, {10, "middle"});
-      if (outside) doc.text({x0 + 22, y0 + 32}, fmt::format("{} poly rays off the panel", outside), {9, "start", "#d2442f"});
-      cells.push_back(json{{"field", kFields[f]}, {"wavelength_nm", lambda}, {"exact_rays", spot.exact.size()},
-                           {"poly_rays", spot.poly.size()}, {"rms_exact_um", finite_or_null(spot.rms_exact_um)},
-                           {"rms_poly_um", finite_or_null(spot.rms_poly_um)}, {"airy_radius_um", finite_or_null(airy_um)},
+      if (outside)
+        doc.text({x0 + 22, y0 + 32}, fmt::format("{} poly rays off the panel", outside), {9, "start", "#d2442f"});
+      cells.push_back(json{{"field", kFields[f]},
+                           {"wavelength_nm", lambda},
+                           {"exact_rays", spot.exact.size()},
+                           {"poly_rays", spot.poly.size()},
+                           {"rms_exact_um", finite_or_null(spot.rms_exact_um)},
+                           {"rms_poly_um", finite_or_null(spot.rms_poly_um)},
+                           {"airy_radius_um", finite_or_null(airy_um)},
                            {"half_range_um", extent}});
     }
   }

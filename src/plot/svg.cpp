@@ -40,7 +40,8 @@ Document::Document(double width, double height) : width_(width), height_(height)
 
 void Document::line(Point a, Point b, const Style& style) {
   body_ += fmt::format(R"(<line x1="{:.2f}" y1="{:.2f}" x2="{:.2f}" y2="{:.2f}"{}/>)", a[0], a[1], b[0], b[1],
-                       style_attributes(style)) + "\n";
+                       style_attributes(style)) +
+           "\n";
 }
 
 void Document::polyline(const std::vector<Point>& points, const Style& style) {
@@ -54,13 +55,14 @@ void Document::polygon(const std::vector<Point>& points, const Style& style) {
 }
 
 void Document::circle(Point c, double r, const Style& style) {
-  body_ += fmt::format(R"(<circle cx="{:.2f}" cy="{:.2f}" r="{:.2f}"{}/>)", c[0], c[1], r, style_attributes(style)) +
-           "\n";
+  body_ +=
+      fmt::format(R"(<circle cx="{:.2f}" cy="{:.2f}" r="{:.2f}"{}/>)", c[0], c[1], r, style_attributes(style)) + "\n";
 }
 
 void Document::rect(Point corner, double w, double h, const Style& style) {
   body_ += fmt::format(R"(<rect x="{:.2f}" y="{:.2f}" width="{:.2f}" height="{:.2f}"{}/>)", corner[0], corner[1],
-                       std::max(0.0, w), std::max(0.0, h), style_attributes(style)) + "\n";
+                       std::max(0.0, w), std::max(0.0, h), style_attributes(style)) +
+           "\n";
 }
 
 void Document::text(Point a, const std::string& text, const TextStyle& s) {

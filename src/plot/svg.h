@@ -15,20 +15,20 @@ using Point = std::array<double, 2>;  ///< canvas px, y down
 struct Style {
   std::string stroke;
   std::string fill;
-  double width;         ///< stroke width, px
-  double opacity;       ///< of fill and stroke
-  std::string dash;     ///< stroke-dasharray, e.g. "4 3"; empty = solid
+  double width;      ///< stroke width, px
+  double opacity;    ///< of fill and stroke
+  std::string dash;  ///< stroke-dasharray, e.g. "4 3"; empty = solid
   Style(std::string stroke_ = "none", std::string fill_ = "none", double width_ = 1.0, double opacity_ = 1.0,
         std::string dash_ = "")
       : stroke(std::move(stroke_)), fill(std::move(fill_)), width(width_), opacity(opacity_), dash(std::move(dash_)) {}
 };
 
 struct TextStyle {
-  double size;          ///< px
-  std::string anchor;   ///< start | middle | end
+  double size;         ///< px
+  std::string anchor;  ///< start | middle | end
   std::string colour;
   bool bold;
-  double rotate;        ///< degrees about the anchor point
+  double rotate;  ///< degrees about the anchor point
   TextStyle(double size_ = 12, std::string anchor_ = "start", std::string colour_ = "#222", bool bold_ = false,
             double rotate_ = 0)
       : size(size_), anchor(std::move(anchor_)), colour(std::move(colour_)), bold(bold_), rotate(rotate_) {}

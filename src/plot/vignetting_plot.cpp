@@ -47,7 +47,8 @@ Flux field_flux(const PlotInput& in, const BatchEvaluator& poly, double h) {
   if (!rim_aimed) {
     const Surface& first = lens.surfaces.front();
     const double sag = std::abs(surface_sag(first, 0.0, first.semi_diameter * (1 - 1e-9)));
-    const double tilt = std::hypot(chief.dx, chief.dy) / std::sqrt(std::max(1e-12, 1 - chief.dx * chief.dx - chief.dy * chief.dy));
+    const double tilt =
+        std::hypot(chief.dx, chief.dy) / std::sqrt(std::max(1e-12, 1 - chief.dx * chief.dx - chief.dy * chief.dy));
     const double reach = 1.1 * first.semi_diameter + (std::isfinite(sag) ? sag : 0) * std::min(tilt, 20.0);
     x_lo = chief.x - reach, x_hi = chief.x + reach, y_lo = chief.y - reach, y_hi = chief.y + reach;
   }
@@ -106,8 +107,11 @@ Plot draw_vignetting(const PlotInput& in) {
     const double rp = axis.poly > 0 && flux.rays ? flux.poly / axis.poly : NAN;
     exact_curve.push_back({f, re});
     poly_curve.push_back({f, rp});
-    samples.push_back(json{{"field", f}, {"exact", finite_or_null(re)}, {"poly", finite_or_null(rp)},
-                           {"exact_rays_passed", flux.exact_pass}, {"poly_rays_passed", flux.poly_pass},
+    samples.push_back(json{{"field", f},
+                           {"exact", finite_or_null(re)},
+                           {"poly", finite_or_null(rp)},
+                           {"exact_rays_passed", flux.exact_pass},
+                           {"poly_rays_passed", flux.poly_pass},
                            {"rays", flux.rays}});
   }
   double hi = 1.05;
@@ -117,7 +121,8 @@ Plot draw_vignetting(const PlotInput& in) {
   const double left = 80, top = 60, w = 560, h = 340;
   svg::Document doc(left + w + 40, top + h + 90);
   doc.title(lens.name + ": relative illumination");
-  doc.text({doc.width() / 2, 22}, fmt::format("{}: relative illumination at {:.1f} nm", lens.name, in.wavelengths_nm.front()),
+  doc.text({doc.width() / 2, 22},
+           fmt::format("{}: relative illumination at {:.1f} nm", lens.name, in.wavelengths_nm.front()),
            {14, "middle", "#222", true});
   Axes ax(doc, left, top, w, h, {0, 1}, {0, hi});
   ax.frame(fmt::format("field (fraction of {:.2f} mm image height)", field), "transmitted flux / on-axis flux", "");

@@ -76,13 +76,21 @@ TruncPoly<S, N> pow(const TruncPoly<S, N>& p, double a) {
 }
 
 template <class S, int N>
-TruncPoly<S, N> operator/(const TruncPoly<S, N>& a, const TruncPoly<S, N>& b) { return a * reciprocal(b); }
+TruncPoly<S, N> operator/(const TruncPoly<S, N>& a, const TruncPoly<S, N>& b) {
+  return a * reciprocal(b);
+}
 template <class S, int N>
-TruncPoly<S, N> operator/(double s, const TruncPoly<S, N>& b) { return reciprocal(b) * s; }
+TruncPoly<S, N> operator/(double s, const TruncPoly<S, N>& b) {
+  return reciprocal(b) * s;
+}
 template <class S, int N>
-TruncPoly<S, N> operator/(float s, const TruncPoly<S, N>& b) { return reciprocal(b) * s; }
+TruncPoly<S, N> operator/(float s, const TruncPoly<S, N>& b) {
+  return reciprocal(b) * s;
+}
 template <class S, int N>
-TruncPoly<S, N> operator/(int s, const TruncPoly<S, N>& b) { return reciprocal(b) * s; }
+TruncPoly<S, N> operator/(int s, const TruncPoly<S, N>& b) {
+  return reciprocal(b) * s;
+}
 
 // --- Helpers that let one formula serve double and polynomials -------------------------------
 
@@ -90,6 +98,8 @@ TruncPoly<S, N> operator/(int s, const TruncPoly<S, N>& b) { return reciprocal(b
 inline double constant_part(double x) { return x; }
 inline double constant_part(float x) { return x; }
 template <class S, int N>
-double constant_part(const TruncPoly<S, N>& p) { return static_cast<double>(p.constant_term()); }
+double constant_part(const TruncPoly<S, N>& p) {
+  return static_cast<double>(p.constant_term());
+}
 
 }  // namespace polyopt

@@ -134,8 +134,8 @@ class TruncPoly {
     return out;
   }
   std::size_t num_terms() const {
-    return static_cast<std::size_t>(std::count_if(coefficients_.begin(), coefficients_.end(),
-                                                  [](Scalar c) { return c != Scalar(0); }));
+    return static_cast<std::size_t>(
+        std::count_if(coefficients_.begin(), coefficients_.end(), [](Scalar c) { return c != Scalar(0); }));
   }
   /// Highest degree with a non-zero coefficient (-1 for the zero polynomial).
   int max_term_degree() const {
@@ -293,9 +293,13 @@ class TruncPoly {
 // --- Arithmetic between polynomials, terms and scalars --------------------------------------
 
 template <class S, int N>
-TruncPoly<S, N> operator+(TruncPoly<S, N> a, const TruncPoly<S, N>& b) { return a += b; }
+TruncPoly<S, N> operator+(TruncPoly<S, N> a, const TruncPoly<S, N>& b) {
+  return a += b;
+}
 template <class S, int N>
-TruncPoly<S, N> operator-(TruncPoly<S, N> a, const TruncPoly<S, N>& b) { return a -= b; }
+TruncPoly<S, N> operator-(TruncPoly<S, N> a, const TruncPoly<S, N>& b) {
+  return a -= b;
+}
 template <class S, int N>
 TruncPoly<S, N> operator*(const TruncPoly<S, N>& a, const TruncPoly<S, N>& b) {
   const int d = TruncPoly<S, N>::common_degree(a, b);
@@ -304,36 +308,58 @@ TruncPoly<S, N> operator*(const TruncPoly<S, N>& a, const TruncPoly<S, N>& b) {
   return r;
 }
 template <class S, int N>
-TruncPoly<S, N>& operator*=(TruncPoly<S, N>& a, const TruncPoly<S, N>& b) { return a = a * b; }
+TruncPoly<S, N>& operator*=(TruncPoly<S, N>& a, const TruncPoly<S, N>& b) {
+  return a = a * b;
+}
 
 // Scalars given as double mix with float polynomials and vice versa, so the optics formulas can
 // be written once for every number type.
-#define POLYOPT_SCALAR_OPS(T)                                                                           \
-  template <class S, int N>                                                                             \
-  TruncPoly<S, N> operator+(TruncPoly<S, N> a, T s) { return a += S(s); }                             \
-  template <class S, int N>                                                                             \
-  TruncPoly<S, N> operator+(T s, TruncPoly<S, N> a) { return a += S(s); }                             \
-  template <class S, int N>                                                                             \
-  TruncPoly<S, N> operator-(TruncPoly<S, N> a, T s) { return a -= S(s); }                             \
-  template <class S, int N>                                                                             \
-  TruncPoly<S, N> operator-(T s, const TruncPoly<S, N>& a) { return (-a) += S(s); }                   \
-  template <class S, int N>                                                                             \
-  TruncPoly<S, N> operator*(TruncPoly<S, N> a, T s) { return a *= S(s); }                             \
-  template <class S, int N>                                                                             \
-  TruncPoly<S, N> operator*(T s, TruncPoly<S, N> a) { return a *= S(s); }                             \
-  template <class S, int N>                                                                             \
-  TruncPoly<S, N> operator/(TruncPoly<S, N> a, T s) { return a *= S(1) / S(s); }
+#define POLYOPT_SCALAR_OPS(T)                                \
+  template <class S, int N>                                  \
+  TruncPoly<S, N> operator+(TruncPoly<S, N> a, T s) {        \
+    return a += S(s);                                        \
+  }                                                          \
+  template <class S, int N>                                  \
+  TruncPoly<S, N> operator+(T s, TruncPoly<S, N> a) {        \
+    return a += S(s);                                        \
+  }                                                          \
+  template <class S, int N>                                  \
+  TruncPoly<S, N> operator-(TruncPoly<S, N> a, T s) {        \
+    return a -= S(s);                                        \
+  }                                                          \
+  template <class S, int N>                                  \
+  TruncPoly<S, N> operator-(T s, const TruncPoly<S, N>& a) { \
+    return (-a) += S(s);                                     \
+  }                                                          \
+  template <class S, int N>                                  \
+  TruncPoly<S, N> operator*(TruncPoly<S, N> a, T s) {        \
+    return a *= S(s);                                        \
+  }                                                          \
+  template <class S, int N>                                  \
+  TruncPoly<S, N> operator*(T s, TruncPoly<S, N> a) {        \
+    return a *= S(s);                                        \
+  }                                                          \
+  template <class S, int N>                                  \
+  TruncPoly<S, N> operator/(TruncPoly<S, N> a, T s) {        \
+    return a *= S(1) / S(s);                                 \
+  }
 POLYOPT_SCALAR_OPS(double)
 POLYOPT_SCALAR_OPS(float)
 POLYOPT_SCALAR_OPS(int)
 #undef POLYOPT_SCALAR_OPS
 
 template <class S, int N>
-TruncPoly<S, N> operator+(TruncPoly<S, N> a, const PolyTerm<S, N>& t) { return a.add(t); }
+TruncPoly<S, N> operator+(TruncPoly<S, N> a, const PolyTerm<S, N>& t) {
+  return a.add(t);
+}
 template <class S, int N>
-TruncPoly<S, N> operator+(const PolyTerm<S, N>& t, TruncPoly<S, N> a) { return a.add(t); }
+TruncPoly<S, N> operator+(const PolyTerm<S, N>& t, TruncPoly<S, N> a) {
+  return a.add(t);
+}
 template <class S, int N>
-TruncPoly<S, N> operator-(TruncPoly<S, N> a, const PolyTerm<S, N>& t) { return a.add(-t); }
+TruncPoly<S, N> operator-(TruncPoly<S, N> a, const PolyTerm<S, N>& t) {
+  return a.add(-t);
+}
 /// Two terms make a polynomial truncated at the higher of their degrees.
 template <class S, int N>
 TruncPoly<S, N> operator+(const PolyTerm<S, N>& a, const PolyTerm<S, N>& b) {
@@ -351,7 +377,9 @@ TruncPoly<S, N> operator*(const TruncPoly<S, N>& a, const PolyTerm<S, N>& t) {
   return a * TruncPoly<S, N>(t, a.degree() < 0 ? t.degree() : a.degree());
 }
 template <class S, int N>
-TruncPoly<S, N> operator*(const PolyTerm<S, N>& t, const TruncPoly<S, N>& a) { return a * t; }
+TruncPoly<S, N> operator*(const PolyTerm<S, N>& t, const TruncPoly<S, N>& a) {
+  return a * t;
+}
 
 /// Integer power (non-negative exponents; see series.h for negative ones).
 template <class S, int N>
@@ -475,13 +503,21 @@ class TruncPolySystem {
 };
 
 template <class S, int I, int O>
-TruncPolySystem<S, I, O> operator+(TruncPolySystem<S, I, O> a, const TruncPolySystem<S, I, O>& b) { return a += b; }
+TruncPolySystem<S, I, O> operator+(TruncPolySystem<S, I, O> a, const TruncPolySystem<S, I, O>& b) {
+  return a += b;
+}
 template <class S, int I, int O>
-TruncPolySystem<S, I, O> operator-(TruncPolySystem<S, I, O> a, const TruncPolySystem<S, I, O>& b) { return a -= b; }
+TruncPolySystem<S, I, O> operator-(TruncPolySystem<S, I, O> a, const TruncPolySystem<S, I, O>& b) {
+  return a -= b;
+}
 template <class S, int I, int O>
-TruncPolySystem<S, I, O> operator*(TruncPolySystem<S, I, O> a, S s) { return a *= s; }
+TruncPolySystem<S, I, O> operator*(TruncPolySystem<S, I, O> a, S s) {
+  return a *= s;
+}
 template <class S, int I, int O>
-TruncPolySystem<S, I, O> operator*(S s, TruncPolySystem<S, I, O> a) { return a *= s; }
+TruncPolySystem<S, I, O> operator*(S s, TruncPolySystem<S, I, O> a) {
+  return a *= s;
+}
 
 /// Substitutes the equations of `inner` (polynomials in NumIn variables) for the variables of
 /// `p` (a polynomial in M variables): p(inner_0, ..., inner_{M-1}), truncated at the working
@@ -574,10 +610,10 @@ void export_terms(const TruncPoly<S, N>& p, std::vector<C>& coefficients, std::v
 
 // --- Predefined types, as the supplement names them ------------------------------------------
 
-#define POLYOPT_TYPES_N(n)                      \
-  using Term##n##f = PolyTerm<float, n>;        \
-  using Term##n##d = PolyTerm<double, n>;       \
-  using Poly##n##f = TruncPoly<float, n>;       \
+#define POLYOPT_TYPES_N(n)                \
+  using Term##n##f = PolyTerm<float, n>;  \
+  using Term##n##d = PolyTerm<double, n>; \
+  using Poly##n##f = TruncPoly<float, n>; \
   using Poly##n##d = TruncPoly<double, n>;
 POLYOPT_TYPES_N(1)
 POLYOPT_TYPES_N(2)
@@ -587,8 +623,8 @@ POLYOPT_TYPES_N(5)
 POLYOPT_TYPES_N(6)
 #undef POLYOPT_TYPES_N
 
-#define POLYOPT_SYSTEM(i, o)                                     \
-  using System##i##o##f = TruncPolySystem<float, i, o>;          \
+#define POLYOPT_SYSTEM(i, o)                            \
+  using System##i##o##f = TruncPolySystem<float, i, o>; \
   using System##i##o##d = TruncPolySystem<double, i, o>;
 POLYOPT_SYSTEM(1, 1)
 POLYOPT_SYSTEM(2, 2)

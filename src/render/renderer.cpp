@@ -15,44 +15,33 @@
 
 namespace polyopt {
 
-Image render(const Lens &lens, const CompiledLens &compiled,
-             const RenderOptions &o, RenderStats *stats,
-             const std::function<void(double)> &progress) {
-  if (o.width < 1 || o.width > 16384)
-    throw Error("--width", fmt::format("{} is not in 1..16384", o.width));
-  if (o.height < 0 || o.height > 16384)
-    throw Error("--height", fmt::format("{} is not in 1..16384", o.height));
-  if (o.spp < 1 || o.spp > 1 << 20)
-    throw Error("--spp", fmt::format("{} is not in 1..1048576", o.spp));
+Image render(const Lens& lens, const CompiledLens& compiled, const RenderOptions& o, RenderStats* stats,
+             const std::function<void(double)>& progress) {
+  if (o.width < 1 || o.width > 16384) throw Error("--width", fmt::format("{} is not in 1..16384", o.width));
+  if (o.height < 0 || o.height > 16384) throw Error("--height", fmt::format("{} is not in 1..16384", o.height));
+  if (o.spp < 1 || o.spp > 1 << 20) throw Error("--spp", fmt::format("{} is not in 1..1048576", o.spp));
   const auto start = std::chrono::steady_clock::now();
   const ApertureSampler poly(compiled);
   std::unique_ptr<ExactApertureSampler> exact;
-  if (o.exact)
-    exact = std::make_unique<ExactApertureSampler>(lens, compiled);
+  if (o.exact) exact = std::make_unique<ExactApertureSampler>(lens, compiled);
 
   Image image;
   image.width = o.width;
-  image.height = o.height > 0
-                     ? o.height
-                     : std::max(1, static_cast<int>(std::lround(
-                                       o.width * lens.sensor_height_mm /
-                                       lens.sensor_width_mm)));
-  image.rgb.assign(3 * static_cast<std::size_t>(image.width) * image.height,
-                   0.f);
+  image.height =
+      o.height > 0 ? o.height
+                   : std::max(1, static_cast<int>(std::lround(o.width * lens.sensor_height_mm / lens.sensor_width_mm)));
+  image.rgb.assign(3 * static_cast<std::size_t>(image.width) * image.height, 0.f);
 
   Scene scene;
   scene.kind = o.scene;
-  scene.focus_distance_mm =
-      lens.object_at_infinity ? INFINITY : lens.object_distance_mm;
+  scene.focus_distance_mm = lens.object_at_infinity ? INFINITY : lens.object_distance_mm;
   scene.efl_mm = std::abs(compiled.paraxial.x.efl);
   scene.half_field_tan = 0.5 * lens.sensor_width_mm / scene.efl_mm;
   const bool spectral = compiled.num_vars == 5;
-  const double lambdas[3] = {spectral ? 610.0 : compiled.wavelength_nm,
-                             compiled.wavelength_nm,
+  const double lambdas[3] = {spectral ? 610.0 : compiled.wavelength_nm, compiled.wavelength_nm,
                              spectral ? 465.0 : compiled.wavelength_nm};
   const double n_eff = compiled.paraxial.y.f_number / o.stop_scale;
-  const double norm =
-      std::isfinite(n_eff) && n_eff > 0 ? 4 * n_eff * n_eff / M_PI : 1;
+  const double norm = std::isfinite(n_eff) && n_eff > 0 ? 4 * n_eff * n_eff / M_PI : 1;
 
   const ExactReference ref = exact_reference(lens, compiled);
   std::atomic<int> next_row{0}, rows_done{0};
@@ -64,27 +53,20 @@ Image render(const Lens &lens, const CompiledLens &compiled,
       for (int x = 0; x < image.width; ++x) {
         // One stream per pixel: the picture does not depend on the threads, and
         // poly and exact renders with one seed draw the same points.
-        std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull +
-                            static_cast<std::uint64_t>(y) * image.width + x);
+        std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(y) * image.width + x);
         std::uniform_real_distribution<double> uniform(0, 1);
         double sum[3] = {0, 0, 0};
         for (int s = 0; s < o.spp; ++s) {
           // The picture is upright: the lens inverts it on the sensor.
-          const double sensor[2] = {-((x + uniform(rng)) / image.width - 0.5) *
-                                        lens.sensor_width_mm,
-                                    ((y + uniform(rng)) / image.height - 0.5) *
-                                        lens.sensor_height_mm};
-          const double r = std::sqrt(uniform(rng)),
-                       phi = 2 * M_PI * uniform(rng);
-          const double uv[2] = {std::min(1.0, r) * std::cos(phi),
-                                std::min(1.0, r) * std::sin(phi)};
+          const double sensor[2] = {-((x + uniform(rng)) / image.width - 0.5) * lens.sensor_width_mm,
+                                    ((y + uniform(rng)) / image.height - 0.5) * lens.sensor_height_mm};
+          const double r = std::sqrt(uniform(rng)), phi = 2 * M_PI * uniform(rng);
+          const double uv[2] = {std::min(1.0, r) * std::cos(phi), std::min(1.0, r) * std::sin(phi)};
           for (int c = 0; c < (spectral ? 3 : 1); ++c) {
-            const ApertureSample a =
-                exact ? exact->sample(sensor, uv, lambdas[c], o.stop_scale)
-                      : poly.sample(sensor, uv, lambdas[c], o.stop_scale);
+            const ApertureSample a = exact ? exact->sample(sensor, uv, lambdas[c], o.stop_scale)
+                                           : poly.sample(sensor, uv, lambdas[c], o.stop_scale);
             ++row_samples;
-            if (!a.valid || !(a.weight > 0))
-              continue;
+            if (!a.valid || !(a.weight > 0)) continue;
             ++row_valid;
             row_iterations += a.iterations;
             // The object-side ray: a reverse lens returns the sensor ray; its
@@ -95,33 +77,25 @@ Image render(const Lens &lens, const CompiledLens &compiled,
               if (exact) {
                 // ExactApertureSampler returns the sensor ray too: trace it
                 // through the reversed lens.
-                const TraceResult t = trace_exact(
-                    ref.lens, RayIn{ray[0], ray[1], ray[2], ray[3], lambdas[c]},
-                    ref.options);
-                if (!t.valid())
-                  continue;
+                const TraceResult t =
+                    trace_exact(ref.lens, RayIn{ray[0], ray[1], ray[2], ray[3], lambdas[c]}, ref.options);
+                if (!t.valid()) continue;
                 ray = {t.x, t.y, -t.dx, -t.dy};
               } else {
-                const TraceResult t =
-                    evaluate_compiled(compiled, RayIn{ray[0], ray[1], ray[2],
-                                                      ray[3], lambdas[c]});
-                if (!t.valid())
-                  continue;
+                const TraceResult t = evaluate_compiled(compiled, RayIn{ray[0], ray[1], ray[2], ray[3], lambdas[c]});
+                if (!t.valid()) continue;
                 ray = {t.x, t.y, -t.dx, -t.dy};
               }
             }
-            const auto radiance =
-                scene.radiance(ray[0], ray[1], ray[2], ray[3]);
+            const auto radiance = scene.radiance(ray[0], ray[1], ray[2], ray[3]);
             if (spectral)
               sum[c] += a.weight * radiance[c];
             else
-              for (int k = 0; k < 3; ++k)
-                sum[k] += a.weight * radiance[k];
+              for (int k = 0; k < 3; ++k) sum[k] += a.weight * radiance[k];
           }
         }
-        float *px = image.at(x, y);
-        for (int k = 0; k < 3; ++k)
-          px[k] = static_cast<float>(sum[k] / o.spp * norm);
+        float* px = image.at(x, y);
+        for (int k = 0; k < 3; ++k) px[k] = static_cast<float>(sum[k] / o.spp * norm);
       }
       samples += row_samples, valid += row_valid, iterations += row_iterations;
       const int done = ++rows_done;
@@ -131,25 +105,18 @@ Image render(const Lens &lens, const CompiledLens &compiled,
       }
     }
   };
-  const int threads = o.threads > 0
-                          ? o.threads
-                          : std::max(1u, std::thread::hardware_concurrency());
+  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
   std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t)
-    pool.emplace_back(work);
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
   work();
-  for (std::thread &t : pool)
-    t.join();
+  for (std::thread& t : pool) t.join();
   if (stats) {
     stats->samples = samples;
     stats->valid = valid;
-    stats->mean_iterations =
-        valid ? static_cast<double>(iterations) / valid : 0;
-    stats->seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-            .count();
+    stats->mean_iterations = valid ? static_cast<double>(iterations) / valid : 0;
+    stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
   return image;
 }
 
-} // namespace polyopt
+}  // namespace polyopt

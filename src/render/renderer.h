@@ -16,22 +16,20 @@
 namespace polyopt {
 
 struct RenderOptions {
-  int width = 360, height = 0; ///< height 0 = from the sensor's aspect
-  int spp = 16;                ///< samples per pixel
-  double stop_scale = 1;       ///< stopping down (stop_scale_for_fstop)
-  bool exact = false;          ///< the exact aiming instead of the polynomials
+  int width = 360, height = 0;  ///< height 0 = from the sensor's aspect
+  int spp = 16;                 ///< samples per pixel
+  double stop_scale = 1;        ///< stopping down (stop_scale_for_fstop)
+  bool exact = false;           ///< the exact aiming instead of the polynomials
   SceneKind scene = SceneKind::chart;
-  std::uint64_t seed =
-      1; ///< same seed, same sensor and stop points (poly and exact alike)
-  int threads = 0; ///< 0 = the hardware's
+  std::uint64_t seed = 1;  ///< same seed, same sensor and stop points (poly and exact alike)
+  int threads = 0;         ///< 0 = the hardware's
 };
 
 struct RenderStats {
-  std::size_t
-      samples = 0,
-      valid = 0; ///< rays sampled (per wavelength) and those with weight > 0
+  std::size_t samples = 0,
+              valid = 0;  ///< rays sampled (per wavelength) and those with weight > 0
   double seconds = 0;
-  double mean_iterations = 0; ///< Newton steps per converged polynomial sample
+  double mean_iterations = 0;  ///< Newton steps per converged polynomial sample
 };
 
 /// Renders `scene` through `compiled` (made from `lens`). A spectral system (5
@@ -40,8 +38,7 @@ struct RenderStats {
 /// the irradiance divided by that of an ideal lens of the same f-number, pi /
 /// (4 N^2), so a white chart on axis is about its radiance. `progress`, when
 /// set, is called after each row with the fraction done.
-Image render(const Lens &lens, const CompiledLens &compiled,
-             const RenderOptions &options, RenderStats *stats = nullptr,
-             const std::function<void(double)> &progress = {});
+Image render(const Lens& lens, const CompiledLens& compiled, const RenderOptions& options, RenderStats* stats = nullptr,
+             const std::function<void(double)>& progress = {});
 
-} // namespace polyopt
+}  // namespace polyopt

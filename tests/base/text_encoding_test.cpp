@@ -9,13 +9,28 @@ using namespace polyopt;
 
 TEST_CASE("decode_text: UTF-16 LE with a mark, UTF-8, ISO-8859-1", "[text]") {
   // "Ø18" in each encoding.
-  CHECK(decode_text(std::string("\xFF\xFE\xD8\x00" "1\x00" "8\x00", 8)) == "\xC3\x98" "18");
-  CHECK(decode_text("\xC3\x98" "18") == "\xC3\x98" "18");
-  CHECK(decode_text("\xEF\xBB\xBF" "\xC3\x98" "18") == "\xC3\x98" "18");
-  CHECK(decode_text("\xD8" "18") == "\xC3\x98" "18");
+  CHECK(decode_text(std::string("\xFF\xFE\xD8\x00"
+                                "1\x00"
+                                "8\x00",
+                                8)) ==
+        "\xC3\x98"
+        "18");
+  CHECK(decode_text("\xC3\x98"
+                    "18") ==
+        "\xC3\x98"
+        "18");
+  CHECK(decode_text("\xEF\xBB\xBF"
+                    "\xC3\x98"
+                    "18") ==
+        "\xC3\x98"
+        "18");
+  CHECK(decode_text("\xD8"
+                    "18") ==
+        "\xC3\x98"
+        "18");
   // A UTF-8 mark before bytes that are not UTF-8 (found by fuzz_import): ISO-8859-1 after all.
-  CHECK(decode_text("\xEF\xBB\xBF" "\xD8\xFF") == "\xC3\x98\xC3\xBF");
+  CHECK(decode_text("\xEF\xBB\xBF"
+                    "\xD8\xFF") == "\xC3\x98\xC3\xBF");
   // A surrogate pair: U+1F50D.
   CHECK(decode_text(std::string("\xFF\xFE\x3D\xD8\x0D\xDD", 6)) == "\xF0\x9F\x94\x8D");
 }
-

@@ -126,8 +126,10 @@ TEST_CASE("aperture_degree truncates the rim polynomials to that degree and keep
     CAPTURE(full_acc.vignetting_agreement, low_acc.vignetting_agreement);
     CHECK(low_acc.all.rms_position_um == Approx(full_acc.all.rms_position_um).epsilon(0.05));
     agreement.push_back(low_acc.vignetting_agreement);
-    if (degree == 5) CHECK(low_acc.vignetting_agreement >= full_acc.vignetting_agreement - 0.005);
-    else CHECK(low_acc.vignetting_agreement > 0.95);
+    if (degree == 5)
+      CHECK(low_acc.vignetting_agreement >= full_acc.vignetting_agreement - 0.005);
+    else
+      CHECK(low_acc.vignetting_agreement > 0.95);
   }
   CHECK(agreement[0] < agreement[1]);
 }

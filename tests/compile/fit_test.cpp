@@ -87,8 +87,7 @@ double monomial_bound(const std::vector<int>& e, const std::vector<double>& half
 
 /// Checks that `fitted` has the coefficients of `truth` to `tolerance` relative, and that every
 /// other term contributes less than `tolerance` times the truth's largest term over the box.
-void check_recovers(const SparsePoly& fitted, const Terms& truth, const std::vector<double>& half,
-                    double tolerance) {
+void check_recovers(const SparsePoly& fitted, const Terms& truth, const std::vector<double>& half, double tolerance) {
   const Terms got = terms_of(fitted);
   double scale = 0;
   for (const auto& [e, c] : truth) scale = std::max(scale, std::abs(c) * monomial_bound(e, half));
@@ -119,8 +118,8 @@ std::vector<std::vector<int>> exponents_of(const Terms& t) {
 TEST_CASE("fit: the parity core recovers a known x-like polynomial term by term", "[fit]") {
   // Odd in (x, dx), even in (y, dy), degree <= 5: what x' of a lens with two mirror planes is.
   const Terms truth = {
-      {{1, 0, 0, 0}, 0.02},  {{0, 0, 1, 0}, 48.0},  {{3, 0, 0, 0}, -1.5e-4}, {{1, 2, 0, 0}, 2.5e-4},
-      {{2, 0, 1, 0}, 0.75},  {{0, 1, 1, 1}, -3.0},  {{2, 0, 1, 2}, 4.0},
+      {{1, 0, 0, 0}, 0.02}, {{0, 0, 1, 0}, 48.0}, {{3, 0, 0, 0}, -1.5e-4}, {{1, 2, 0, 0}, 2.5e-4},
+      {{2, 0, 1, 0}, 0.75}, {{0, 1, 1, 1}, -3.0}, {{2, 0, 1, 2}, 4.0},
   };
   const std::vector<double> half = {10, 10, 0.3, 0.3};
   const SparsePoly p = poly_of(4, truth);
@@ -152,8 +151,8 @@ TEST_CASE("fit: the parity core recovers a known x-like polynomial term by term"
     check_recovers(fitted, truth, half, 1e-9);
   }
   SECTION("a scalar even in both (the transmittance's parity)") {
-    const Terms even = {{{0, 0, 0, 0}, 0.92}, {{2, 0, 0, 0}, -1e-3}, {{0, 0, 0, 2}, -0.3},
-                        {{1, 1, 1, 1}, 0.05}, {{0, 2, 2, 0}, 2e-3}};
+    const Terms even = {
+        {{0, 0, 0, 0}, 0.92}, {{2, 0, 0, 0}, -1e-3}, {{0, 0, 0, 2}, -0.3}, {{1, 1, 1, 1}, 0.05}, {{0, 2, 2, 0}, 2e-3}};
     const SparsePoly q = poly_of(4, even);
     std::vector<double> v;
     for (const auto& in : inputs) v.push_back(q.evaluate(in.data()));
@@ -174,8 +173,7 @@ TEST_CASE("fit: the symmetric core recovers known invariant polynomials a and b"
   std::vector<std::array<double, 2>> values;
   for (int i = 0; i < 500; ++i) {
     const std::array<double, 5> in{pos(rng), pos(rng), dir(rng), dir(rng), 0};
-    const double inv[3] = {in[0] * in[0] + in[1] * in[1], in[2] * in[2] + in[3] * in[3],
-                           in[0] * in[2] + in[1] * in[3]};
+    const double inv[3] = {in[0] * in[0] + in[1] * in[1], in[2] * in[2] + in[3] * in[3], in[0] * in[2] + in[1] * in[3]};
     const double va = pa.evaluate(inv), vb = pb.evaluate(inv);
     inputs.push_back(in);
     values.push_back({va * in[0] + vb * in[2], va * in[1] + vb * in[3]});
@@ -204,7 +202,8 @@ TEST_CASE("fit: the symmetric core recovers known invariant polynomials a and b"
         const double inv[3] = {in[0] * in[0] + in[1] * in[1], in[2] * in[2] + in[3] * in[3],
                                in[0] * in[2] + in[1] * in[3]};
         const double va = f.a.evaluate(inv), vb = f.b.evaluate(inv);
-        sum += std::pow(va * in[0] + vb * in[2] - values[i][0], 2) + std::pow(va * in[1] + vb * in[3] - values[i][1], 2);
+        sum +=
+            std::pow(va * in[0] + vb * in[2] - values[i][0], 2) + std::pow(va * in[1] + vb * in[3] - values[i][1], 2);
       }
       return std::sqrt(sum / static_cast<double>(inputs.size()));
     };
@@ -655,8 +654,8 @@ TEST_CASE("fit cli: compile --fit --json reports the method and the two errors a
 
 TEST_CASE("fit cli: the training error on the command line is not the test error", "[fit][cli]") {
   Scratch dir;
-  const Run r = run_polyopt(dir, "compile " + lens_path("anamorphic.json") +
-                                 " --fit --degree 5 --train-rays 200 --seed 1 --json -o .");
+  const Run r = run_polyopt(
+      dir, "compile " + lens_path("anamorphic.json") + " --fit --degree 5 --train-rays 200 --seed 1 --json -o .");
   INFO(r.err);
   REQUIRE(r.status == 0);
   const nlohmann::json j = nlohmann::json::parse(r.out);
@@ -730,8 +729,9 @@ TEST_CASE("fit cli: --target-um picks a system that meets it", "[fit][cli]") {
 
 TEST_CASE("fit cli: eval of a fitted blob warns of rays outside its domain and keeps their rows", "[fit][cli]") {
   Scratch dir;
-  REQUIRE(run_polyopt(dir, "compile " + lens_path("double_gauss_50mm.json") + " --fit --degree 5 --train-rays 3000 -o .")
-              .status == 0);
+  REQUIRE(
+      run_polyopt(dir, "compile " + lens_path("double_gauss_50mm.json") + " --fit --degree 5 --train-rays 3000 -o .")
+          .status == 0);
   const CompiledLens c = load_blob(dir / "double_gauss_50mm.poly");
   REQUIRE(c.domain.fitted);
   // On the axis (inside), beyond the domain's x, and beyond its dx.
@@ -742,8 +742,8 @@ TEST_CASE("fit cli: eval of a fitted blob warns of rays outside its domain and k
   }
   const Run r = run_polyopt(dir, "eval double_gauss_50mm.poly rays.csv -o out.csv");
   REQUIRE(r.status == 0);
-  CHECK(r.err == "polyopt: 2 of 3 rays lie outside the domain the polynomials were fitted on (" +
-                     c.domain.describe(4) + ")\n");
+  CHECK(r.err ==
+        "polyopt: 2 of 3 rays lie outside the domain the polynomials were fitted on (" + c.domain.describe(4) + ")\n");
   const std::string csv = read_text(dir / "out.csv");
   CHECK(std::count(csv.begin(), csv.end(), '\n') == 4);  // header and every ray
 

@@ -141,7 +141,8 @@ TEST_CASE("parse_lens defaults", "[prescription]") {
 
 TEST_CASE("mirror thickness signs", "[prescription]") {
   const std::string stop = R"({"stop": true, "thickness": 50, "semi_diameter": 6})";
-  const std::string mirror = R"({"radius": -200, "thickness": %T, "material": "air", "reflect": true, "semi_diameter": 12})";
+  const std::string mirror =
+      R"({"radius": -200, "thickness": %T, "material": "air", "reflect": true, "semi_diameter": 12})";
   auto with = [](std::string s, const std::string& t) { return s.replace(s.find("%T"), 2, t); };
 
   SECTION("one mirror: negative is fine, positive is an error") {
@@ -155,7 +156,8 @@ TEST_CASE("mirror thickness signs", "[prescription]") {
     CHECK(where_of(lens_json(stop + ", " + with(mirror, "50"))) == "lens.json: /surfaces/1/thickness");
   }
   SECTION("two mirrors: positive again") {
-    const std::string second = R"({"radius": -100, "thickness": %T, "material": "air", "reflect": true, "semi_diameter": 5})";
+    const std::string second =
+        R"({"radius": -100, "thickness": %T, "material": "air", "reflect": true, "semi_diameter": 5})";
     const Lens lens = parse_lens(lens_json(stop + ", " + with(mirror, "-20") + ", " + with(second, "30")), "lens.json");
     CHECK(lens.surfaces[2].thickness == 30);
     CHECK(error_of(lens_json(stop + ", " + with(mirror, "-20") + ", " + with(second, "-30"))) ==
@@ -187,12 +189,14 @@ TEST_CASE("parse_lens errors name the file, the pointer and the value", "[prescr
       {R"({"name": null, "surfaces": []})", "lens.json: /name", "must be a string, got null"},
       {lens_json(kStop, R"("source": 1, )"), "lens.json: /source", "must be a string, got 1"},
       {lens_json(kStop, R"("f_number": 0, )"), "lens.json: /f_number", "must be > 0, got 0"},
-      {lens_json(kStop, R"("focal_length_mm": true, )"), "lens.json: /focal_length_mm", "must be a number, got boolean true"},
+      {lens_json(kStop, R"("focal_length_mm": true, )"), "lens.json: /focal_length_mm",
+       "must be a number, got boolean true"},
       {lens_json(kStop, R"("sensor": [36, 24], )"), "lens.json: /sensor", "must be an object, got an array"},
       {lens_json(kStop, R"("sensor": {"width_mm": 36, "height_mm": -1}, )"), "lens.json: /sensor/height_mm",
        "must be > 0, got -1 mm"},
       {lens_json(kStop, R"("sensor": {"height_mm": 24}, )"), "lens.json: /sensor", "missing required key 'width_mm'"},
-      {lens_json(kStop, R"("wavelength": 550, )"), "lens.json: /", "unknown key 'wavelength' (did you mean 'wavelength_nm'?)"},
+      {lens_json(kStop, R"("wavelength": 550, )"), "lens.json: /",
+       "unknown key 'wavelength' (did you mean 'wavelength_nm'?)"},
       {lens_json(kStop, R"("wavelength_nm": -550, )"), "lens.json: /wavelength_nm", "must be > 0, got -550 nm"},
       {lens_json(kStop, R"("wavelength_nm": 30000, )"), "lens.json: /wavelength_nm",
        "must be between 200 and 20000 nm, got 30000"},
@@ -230,9 +234,11 @@ TEST_CASE("parse_lens errors name the file, the pointer and the value", "[prescr
        "lens.json: /surfaces/1/conic", "a conic needs a radius"},
       {singlet(R"({"radius": 25.75, "thickness": 5.34, "material": "N-BK7", "semi_diameter": 12.7, "aspheric": 1e-6})"),
        "lens.json: /surfaces/1/aspheric", "must be an array of numbers [A4, A6, ...], got 1e-06"},
-      {singlet(R"({"radius": 25.75, "thickness": 5.34, "material": "N-BK7", "semi_diameter": 12.7, "aspheric": [0,0,0,0,0,0,0,0,0]})"),
+      {singlet(
+           R"({"radius": 25.75, "thickness": 5.34, "material": "N-BK7", "semi_diameter": 12.7, "aspheric": [0,0,0,0,0,0,0,0,0]})"),
        "lens.json: /surfaces/1/aspheric", "at most 8 coefficients (A4 to A18), got 9"},
-      {singlet(R"({"radius": 25.75, "thickness": 5.34, "material": "N-BK7", "semi_diameter": 12.7, "cylindrical": true})"),
+      {singlet(
+           R"({"radius": 25.75, "thickness": 5.34, "material": "N-BK7", "semi_diameter": 12.7, "cylindrical": true})"),
        "lens.json: /surfaces/1/cylindrical",
        "must be \"x\" (curved along x) or \"y\" (curved along y), got boolean true"},
       {singlet(R"({"radius": 25.75, "thickness": 5.34, "material": "N-BK7", "semi_diameter": 12.7, "comment": 3})"),
@@ -250,7 +256,8 @@ TEST_CASE("parse_lens errors name the file, the pointer and the value", "[prescr
       {singlet(R"({"radius": 25.75, "thickness": 5.34, "material": "HOYA:F2", "semi_diameter": 12.7})"),
        "lens.json: /surfaces/1/material",
        "unknown glass 'HOYA:F2' (did you mean 'SCHOTT:F2', 'CDGM:F2', 'HIKARI:F2'?)"},
-      {lens_json(R"({"stop": true, "thickness": 5, "semi_diameter": 6, "semi_diameter_mm": 6, "thicknes": 5, "Stop": true})"),
+      {lens_json(
+           R"({"stop": true, "thickness": 5, "semi_diameter": 6, "semi_diameter_mm": 6, "thicknes": 5, "Stop": true})"),
        "lens.json: /surfaces/0",
        "unknown keys 'Stop' (did you mean 'stop'?), 'semi_diameter_mm' (did you mean 'semi_diameter'?), 'thicknes' "
        "(did you mean 'thickness'?)"},
@@ -291,12 +298,12 @@ TEST_CASE("a lens without a marked stop: the stop is the rim that limits the axi
   // A plano-convex singlet alone: its two rims, 12.7 mm and 12.7 mm, meet a beam that narrows
   // after the first, so the first limits; shrink the second below the beam and it limits.
   const std::string front = R"({"radius": 25.75, "thickness": 5.34, "material": "N-BK7", "semi_diameter": 12.7})";
-  const Lens a = parse_lens(lens_json(front + R"(, {"thickness": 46.3, "material": "air", "semi_diameter": 12.7})"),
-                            "lens.json");
+  const Lens a =
+      parse_lens(lens_json(front + R"(, {"thickness": 46.3, "material": "air", "semi_diameter": 12.7})"), "lens.json");
   CHECK(a.limiting_rim == 0);
   CHECK(aperture_stop(a) == 0);
-  const Lens b = parse_lens(lens_json(front + R"(, {"thickness": 46.3, "material": "air", "semi_diameter": 10})"),
-                            "lens.json");
+  const Lens b =
+      parse_lens(lens_json(front + R"(, {"thickness": 46.3, "material": "air", "semi_diameter": 10})"), "lens.json");
   CHECK(aperture_stop(b) == 1);
   // The entrance pupil follows: the second rim seen through the first surface.
   const ParaxialData p = paraxial(b, b.wavelength_nm);

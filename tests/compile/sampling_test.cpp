@@ -18,9 +18,7 @@ using namespace polyopt;
 
 namespace {
 
-Lens lens_file(const std::string &name) {
-  return load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/" + name);
-}
+Lens lens_file(const std::string& name) { return load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/" + name); }
 
 /// Stop points on a square grid clipped to the unit disc (uniform), plus a ring
 /// at 0.98.
@@ -29,75 +27,61 @@ std::vector<std::array<double, 2>> stop_points(int n) {
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) {
       const double u = -1 + (i + 0.5) * 2.0 / n, v = -1 + (j + 0.5) * 2.0 / n;
-      if (u * u + v * v <= 1)
-        p.push_back({u, v});
+      if (u * u + v * v <= 1) p.push_back({u, v});
     }
   return p;
 }
 
 /// Sensor points: centre, along x, y and the diagonal to `fraction` of the
 /// half-diagonal.
-std::vector<std::array<double, 2>> sensor_points(const Lens &lens,
-                                                 double fraction) {
-  const double w = 0.5 * lens.sensor_width_mm * fraction,
-               h = 0.5 * lens.sensor_height_mm * fraction;
+std::vector<std::array<double, 2>> sensor_points(const Lens& lens, double fraction) {
+  const double w = 0.5 * lens.sensor_width_mm * fraction, h = 0.5 * lens.sensor_height_mm * fraction;
   return {{0, 0}, {w, 0}, {0, -h}, {0.5 * w, 0.5 * h}, {w, h}, {-w, -h}};
 }
 
 struct Agreement {
   int exact_valid = 0,
-      converged = 0; ///< converged: Newton did, whatever the rims say
-  int valid = 0;     ///< converged and passes the polynomials' rim tests
+      converged = 0;  ///< converged: Newton did, whatever the rims say
+  int valid = 0;      ///< converged and passes the polynomials' rim tests
   double max_landing_um = 0,
-         max_stop_error =
-             0; ///< stop error as a fraction of the full stop radius
-  double max_residual_um =
-      0; ///< the polynomials' own landing of the ray found (Newton's residual)
+         max_stop_error = 0;   ///< stop error as a fraction of the full stop radius
+  double max_residual_um = 0;  ///< the polynomials' own landing of the ray found (Newton's residual)
   double mean_iterations = 0;
-  std::string failures; ///< the first few points the polynomials do not solve
+  std::string failures;  ///< the first few points the polynomials do not solve
 };
 
 /// Every (sensor, stop) point that the exact aiming solves: does the polynomial
 /// solve it, and where does the ray found go through the exact lens?
-Agreement agreement(const Lens &lens, const CompiledLens &compiled,
-                    double fraction, int grid, double scale = 1) {
+Agreement agreement(const Lens& lens, const CompiledLens& compiled, double fraction, int grid, double scale = 1) {
   const ApertureSampler poly(compiled);
   const ExactApertureSampler exact(lens, compiled);
   const ExactReference ref = exact_reference(lens, compiled);
   Lens scaled = ref.lens;
-  for (Surface &s : scaled.surfaces)
-    if (s.stop)
-      s.semi_diameter *= scale;
+  for (Surface& s : scaled.surfaces)
+    if (s.stop) s.semi_diameter *= scale;
   std::vector<std::array<double, 2>> hits;
   TraceOptions opts = ref.options;
   opts.hits = &hits;
   std::size_t stop_index = 0;
   for (std::size_t i = 0; i < scaled.surfaces.size(); ++i)
-    if (scaled.surfaces[i].stop)
-      stop_index = i;
+    if (scaled.surfaces[i].stop) stop_index = i;
   const double r = poly.stop_radius() * scale;
   Agreement a;
   auto uvs = stop_points(grid);
   for (double ring : {0.98, 0.999})
-    for (int k = 0; k < 16; ++k)
-      uvs.push_back(
-          {ring * std::cos(k * M_PI / 8), ring * std::sin(k * M_PI / 8)});
-  for (const auto &s : sensor_points(lens, fraction))
-    for (const auto &uv : uvs) {
-      const ApertureSample e =
-          exact.sample(s.data(), uv.data(), compiled.wavelength_nm, scale);
-      if (!e.valid)
-        continue;
+    for (int k = 0; k < 16; ++k) uvs.push_back({ring * std::cos(k * M_PI / 8), ring * std::sin(k * M_PI / 8)});
+  for (const auto& s : sensor_points(lens, fraction))
+    for (const auto& uv : uvs) {
+      const ApertureSample e = exact.sample(s.data(), uv.data(), compiled.wavelength_nm, scale);
+      if (!e.valid) continue;
       ++a.exact_valid;
-      const ApertureSample p =
-          poly.sample(s.data(), uv.data(), compiled.wavelength_nm, scale);
+      const ApertureSample p = poly.sample(s.data(), uv.data(), compiled.wavelength_nm, scale);
       a.converged += p.status != SampleStatus::no_convergence;
       if (!p.valid) {
         if (a.exact_valid - a.valid < 6)
-          a.failures += "sensor (" + std::to_string(s[0]) + ", " +
-                        std::to_string(s[1]) + ") stop (" +
-                        std::to_string(uv[0]) + ", " + std::to_string(uv[1]) +
-                        "): " + describe(p.status, p.surface) + "; ";
+          a.failures += "sensor (" + std::to_string(s[0]) + ", " + std::to_string(s[1]) + ") stop (" +
+                        std::to_string(uv[0]) + ", " + std::to_string(uv[1]) + "): " + describe(p.status, p.surface) +
+                        "; ";
         continue;
       }
       ++a.valid;
@@ -110,27 +94,23 @@ Agreement agreement(const Lens &lens, const CompiledLens &compiled,
         // The ray is the sensor ray; the stop crossing is what matters (its
         // start is the point).
       } else {
-        a.max_landing_um = std::max(a.max_landing_um,
-                                    1e3 * std::hypot(t.x - s[0], t.y - s[1]));
+        a.max_landing_um = std::max(a.max_landing_um, 1e3 * std::hypot(t.x - s[0], t.y - s[1]));
       }
-      const auto &h = hits[stop_index];
-      a.max_stop_error = std::max(
-          a.max_stop_error,
-          std::hypot(h[0] - uv[0] * r, h[1] - uv[1] * r) / poly.stop_radius());
+      const auto& h = hits[stop_index];
+      a.max_stop_error =
+          std::max(a.max_stop_error, std::hypot(h[0] - uv[0] * r, h[1] - uv[1] * r) / poly.stop_radius());
       if (!compiled.reverse) {
         const TraceResult q = evaluate_compiled(compiled, ray);
-        a.max_residual_um = std::max(a.max_residual_um,
-                                     1e3 * std::hypot(q.x - s[0], q.y - s[1]));
+        a.max_residual_um = std::max(a.max_residual_um, 1e3 * std::hypot(q.x - s[0], q.y - s[1]));
       }
     }
   a.mean_iterations /= std::max(1, a.valid);
   return a;
 }
 
-} // namespace
+}  // namespace
 
-TEST_CASE("the derivative of a sparse polynomial matches central differences",
-          "[sampling]") {
+TEST_CASE("the derivative of a sparse polynomial matches central differences", "[sampling]") {
   const CompiledLens c = compile_lens(lens_file("cooke_triplet.json"));
   const double x[5] = {2.0, -1.5, 0.08, 0.05, 0};
   for (int v = 0; v < 4; ++v) {
@@ -139,29 +119,26 @@ TEST_CASE("the derivative of a sparse polynomial matches central differences",
     std::copy(x, x + 5, xp), std::copy(x, x + 5, xm);
     const double h = 1e-5;
     xp[v] += h, xm[v] -= h;
-    const double fd =
-        (c.main[0].evaluate(xp) - c.main[0].evaluate(xm)) / (2 * h);
+    const double fd = (c.main[0].evaluate(xp) - c.main[0].evaluate(xm)) / (2 * h);
     CAPTURE(v, d.evaluate(x), fd);
     CHECK(std::abs(d.evaluate(x) - fd) < 1e-6 * (1 + std::abs(fd)));
     CHECK(d.max_degree() <= c.main[0].max_degree() - 1);
   }
 }
 
-TEST_CASE("sample_aperture agrees with the exact aiming over field and stop",
-          "[sampling]") {
+TEST_CASE("sample_aperture agrees with the exact aiming over field and stop", "[sampling]") {
   struct Case {
-    const char *lens;
+    const char* lens;
     int degree;
     bool reverse;
     bool fit;
-    double max_landing_um; // the polynomial's own error at 90 % of the field,
-                           // at the stop's rim (measured)
+    double max_landing_um;  // the polynomial's own error at 90 % of the field,
+                            // at the stop's rim (measured)
   };
-  for (const Case &k : {Case{"double_gauss_50mm.json", 7, false, false, 20},
-                        Case{"cooke_triplet.json", 7, false, false, 30},
-                        Case{"tessar.json", 7, false, false, 10},
-                        Case{"wide_angle_28mm.json", 9, false, true, 30},
-                        Case{"double_gauss_50mm.json", 7, true, false, 0}}) {
+  for (const Case& k :
+       {Case{"double_gauss_50mm.json", 7, false, false, 20}, Case{"cooke_triplet.json", 7, false, false, 30},
+        Case{"tessar.json", 7, false, false, 10}, Case{"wide_angle_28mm.json", 9, false, true, 30},
+        Case{"double_gauss_50mm.json", 7, true, false, 0}}) {
     const Lens lens = lens_file(k.lens);
     CompileOptions o;
     o.degree = k.degree;
@@ -170,30 +147,24 @@ TEST_CASE("sample_aperture agrees with the exact aiming over field and stop",
     const CompiledLens c = compile_lens(lens, o);
     for (double scale : {1.0, 0.5}) {
       const Agreement a = agreement(lens, c, 0.9, 16, scale);
-      INFO(k.lens << (k.reverse ? " reverse" : "") << " stop scale " << scale
-                  << ": " << a.converged << " of " << a.exact_valid
-                  << " converged, " << a.valid
-                  << " pass the rims, landing within " << a.max_landing_um
-                  << " um, stop within " << 100 * a.max_stop_error
-                  << " % of its radius, residual " << a.max_residual_um
-                  << " um, " << a.mean_iterations << " Newton steps; "
-                  << a.failures);
+      INFO(k.lens << (k.reverse ? " reverse" : "") << " stop scale " << scale << ": " << a.converged << " of "
+                  << a.exact_valid << " converged, " << a.valid << " pass the rims, landing within " << a.max_landing_um
+                  << " um, stop within " << 100 * a.max_stop_error << " % of its radius, residual " << a.max_residual_um
+                  << " um, " << a.mean_iterations << " Newton steps; " << a.failures);
       REQUIRE(a.exact_valid > 250);
       CHECK(a.converged >= 0.999 * a.exact_valid);
       // The polynomials' rim tests agree with the exact tracer's (a fit's
       // differ at the rim of the stop).
       CHECK(a.valid >= 0.98 * a.exact_valid);
       CHECK(a.max_landing_um <= k.max_landing_um);
-      CHECK(a.max_residual_um <
-            1e-3); // so the landing error is the polynomials' own
+      CHECK(a.max_residual_um < 1e-3);  // so the landing error is the polynomials' own
       CHECK(a.max_stop_error < 1e-3);
       CHECK(a.mean_iterations < 4);
     }
   }
 }
 
-TEST_CASE("the landing error is the polynomial's own: it falls with the degree",
-          "[sampling]") {
+TEST_CASE("the landing error is the polynomial's own: it falls with the degree", "[sampling]") {
   const Lens lens = lens_file("double_gauss_50mm.json");
   double previous = INFINITY;
   for (int degree : {5, 7, 9}) {
@@ -204,20 +175,19 @@ TEST_CASE("the landing error is the polynomial's own: it falls with the degree",
     CHECK(a.max_landing_um < previous);
     previous = a.max_landing_um;
   }
-  CHECK(previous <
-        5.0); // at 70 % of the field, over the whole stop, with degree 9
+  CHECK(previous < 5.0);  // at 70 % of the field, over the whole stop, with degree 9
 }
 
-TEST_CASE("the weights integrate to the brute-force irradiance (relative "
-          "illumination)",
-          "[sampling]") {
+TEST_CASE(
+    "the weights integrate to the brute-force irradiance (relative "
+    "illumination)",
+    "[sampling]") {
   struct Case {
-    const char *lens;
+    const char* lens;
     bool reverse;
     double scale;
   };
-  for (const Case &k : {Case{"double_gauss_50mm.json", false, 1.0},
-                        Case{"double_gauss_50mm.json", false, 0.5},
+  for (const Case& k : {Case{"double_gauss_50mm.json", false, 1.0}, Case{"double_gauss_50mm.json", false, 0.5},
                         Case{"double_gauss_50mm.json", true, 1.0}}) {
     const Lens lens = lens_file(k.lens);
     CompileOptions o;
@@ -228,64 +198,49 @@ TEST_CASE("the weights integrate to the brute-force irradiance (relative "
     const ExactApertureSampler exact(lens, c);
     const auto uvs = stop_points(64);
     double centre_brute = 0, centre_poly = 0;
-    for (const auto &s : sensor_points(lens, 0.9)) {
+    for (const auto& s : sensor_points(lens, 0.9)) {
       double sum_poly = 0, sum_exact = 0;
-      for (const auto &uv : uvs) {
-        sum_poly +=
-            poly.sample(s.data(), uv.data(), c.wavelength_nm, k.scale).weight;
-        sum_exact +=
-            exact.sample(s.data(), uv.data(), c.wavelength_nm, k.scale).weight;
+      for (const auto& uv : uvs) {
+        sum_poly += poly.sample(s.data(), uv.data(), c.wavelength_nm, k.scale).weight;
+        sum_exact += exact.sample(s.data(), uv.data(), c.wavelength_nm, k.scale).weight;
       }
-      const double e_poly = sum_poly / uvs.size(),
-                   e_exact = sum_exact / uvs.size();
-      const double brute =
-          exact.brute_force_irradiance(s.data(), c.wavelength_nm, k.scale, 400);
-      if (s[0] == 0 && s[1] == 0)
-        centre_brute = brute, centre_poly = e_poly;
-      INFO(k.lens << (k.reverse ? " reverse" : "") << " scale " << k.scale
-                  << ", sensor (" << s[0] << ", " << s[1]
-                  << "): irradiance poly " << e_poly << ", exact " << e_exact
-                  << ", brute force " << brute
-                  << "; relative illumination brute " << brute / centre_brute
-                  << ", poly " << e_poly / centre_poly);
+      const double e_poly = sum_poly / uvs.size(), e_exact = sum_exact / uvs.size();
+      const double brute = exact.brute_force_irradiance(s.data(), c.wavelength_nm, k.scale, 400);
+      if (s[0] == 0 && s[1] == 0) centre_brute = brute, centre_poly = e_poly;
+      INFO(k.lens << (k.reverse ? " reverse" : "") << " scale " << k.scale << ", sensor (" << s[0] << ", " << s[1]
+                  << "): irradiance poly " << e_poly << ", exact " << e_exact << ", brute force " << brute
+                  << "; relative illumination brute " << brute / centre_brute << ", poly " << e_poly / centre_poly);
       REQUIRE(brute > 0);
       CHECK(std::abs(e_poly / brute - 1) < 0.01);
       CHECK(std::abs(e_exact / brute - 1) < 0.01);
-      CHECK(std::abs((e_poly / centre_poly) / (brute / centre_brute) - 1) <
-            0.01);
+      CHECK(std::abs((e_poly / centre_poly) / (brute / centre_brute) - 1) < 0.01);
     }
   }
 }
 
-TEST_CASE("stopping down scales the on-axis irradiance with the stop area",
-          "[sampling]") {
+TEST_CASE("stopping down scales the on-axis irradiance with the stop area", "[sampling]") {
   const CompiledLens c = compile_lens(lens_file("double_gauss_50mm.json"));
   const ApertureSampler poly(c);
   const double centre[2] = {0, 0};
   double e[2] = {0, 0};
   const auto uvs = stop_points(40);
   for (int k = 0; k < 2; ++k)
-    for (const auto &uv : uvs)
-      e[k] +=
-          poly.sample(centre, uv.data(), c.wavelength_nm, k == 0 ? 1.0 : 0.5)
-              .weight;
+    for (const auto& uv : uvs) e[k] += poly.sample(centre, uv.data(), c.wavelength_nm, k == 0 ? 1.0 : 0.5).weight;
   // Paraxially E ~ 1/N^2: half the radius, a quarter of the light (the pupil's
   // aberration moves it little).
   CAPTURE(e[1] / e[0]);
   CHECK(std::abs(e[1] / e[0] - 0.25) < 0.01);
-  const double scale =
-      stop_scale_for_fstop(c, 2 * c.paraxial.y.f_number, "--fstop");
+  const double scale = stop_scale_for_fstop(c, 2 * c.paraxial.y.f_number, "--fstop");
   CHECK(std::abs(scale - 0.5) < 1e-12);
-  CHECK_THROWS_WITH(
-      stop_scale_for_fstop(c, 0.5 * c.paraxial.y.f_number, "--fstop"),
-      Catch::Contains("--fstop") &&
-          Catch::Contains("faster than the lens's own"));
+  CHECK_THROWS_WITH(stop_scale_for_fstop(c, 0.5 * c.paraxial.y.f_number, "--fstop"),
+                    Catch::Contains("--fstop") && Catch::Contains("faster than the lens's own"));
   CHECK_THROWS_AS(stop_scale_for_fstop(c, NAN, "--fstop"), Error);
 }
 
-TEST_CASE("light tracing from a direction and from a point returns the ray "
-          "sample_aperture finds",
-          "[sampling]") {
+TEST_CASE(
+    "light tracing from a direction and from a point returns the ray "
+    "sample_aperture finds",
+    "[sampling]") {
   const Lens lens = lens_file("double_gauss_50mm.json");
   CompileOptions o;
   o.degree = 7;
@@ -293,19 +248,14 @@ TEST_CASE("light tracing from a direction and from a point returns the ray "
   const ApertureSampler poly(c);
   int checked = 0;
   for (double distance : {0.0, 2000.0}) {
-    const double object[2] = {distance == 0 ? 0.15 : 300.0,
-                              distance == 0 ? -0.1 : -200.0};
-    for (const auto &uv : stop_points(6)) {
-      const LightSample l =
-          poly.trace_light(object, distance, uv.data(), c.wavelength_nm);
-      if (!l.valid)
-        continue;
+    const double object[2] = {distance == 0 ? 0.15 : 300.0, distance == 0 ? -0.1 : -200.0};
+    for (const auto& uv : stop_points(6)) {
+      const LightSample l = poly.trace_light(object, distance, uv.data(), c.wavelength_nm);
+      if (!l.valid) continue;
       // Back from where it lands through the same stop point: the same ray.
-      const ApertureSample s =
-          poly.sample(l.sensor.data(), uv.data(), c.wavelength_nm);
+      const ApertureSample s = poly.sample(l.sensor.data(), uv.data(), c.wavelength_nm);
       REQUIRE(s.valid);
-      for (int k = 0; k < 4; ++k)
-        CHECK(std::abs(s.ray[k] - l.ray[k]) < 1e-7);
+      for (int k = 0; k < 4; ++k) CHECK(std::abs(s.ray[k] - l.ray[k]) < 1e-7);
       CHECK(l.weight > 0);
       ++checked;
     }
@@ -315,28 +265,20 @@ TEST_CASE("light tracing from a direction and from a point returns the ray "
   r.reverse = true;
   const CompiledLens reverse = compile_lens(lens, r);
   const double object[2] = {0, 0}, uv[2] = {0, 0};
-  CHECK_THROWS_WITH(ApertureSampler(reverse).trace_light(object, 0, uv, 550),
-                    Catch::Contains("forward lens"));
+  CHECK_THROWS_WITH(ApertureSampler(reverse).trace_light(object, 0, uv, 550), Catch::Contains("forward lens"));
 }
 
-TEST_CASE("bad sample inputs are clear errors, a lens without a stop too",
-          "[sampling]") {
+TEST_CASE("bad sample inputs are clear errors, a lens without a stop too", "[sampling]") {
   const CompiledLens c = compile_lens(lens_file("double_gauss_50mm.json"));
   const ApertureSampler poly(c);
-  const double sensor[2] = {1, 2}, outside[2] = {0.8, 0.7},
-               inside[2] = {0.1, 0.2}, nan_point[2] = {NAN, 0};
+  const double sensor[2] = {1, 2}, outside[2] = {0.8, 0.7}, inside[2] = {0.1, 0.2}, nan_point[2] = {NAN, 0};
   CHECK_THROWS_WITH(poly.sample(sensor, outside, 550),
-                    Catch::Contains("outside the unit disc") &&
-                        Catch::Contains("0.8"));
-  CHECK_THROWS_WITH(poly.sample(nan_point, inside, 550),
-                    Catch::Contains("not finite"));
-  CHECK_THROWS_WITH(poly.sample(sensor, inside, 550, 0),
-                    Catch::Contains("stop scale 0"));
-  CHECK_THROWS_WITH(poly.sample(sensor, inside, -1),
-                    Catch::Contains("wavelength -1"));
+                    Catch::Contains("outside the unit disc") && Catch::Contains("0.8"));
+  CHECK_THROWS_WITH(poly.sample(nan_point, inside, 550), Catch::Contains("not finite"));
+  CHECK_THROWS_WITH(poly.sample(sensor, inside, 550, 0), Catch::Contains("stop scale 0"));
+  CHECK_THROWS_WITH(poly.sample(sensor, inside, -1), Catch::Contains("wavelength -1"));
   CompiledLens no_stop = c;
-  for (Aperture &a : no_stop.apertures)
-    a.stop = false;
+  for (Aperture& a : no_stop.apertures) a.stop = false;
   CHECK_THROWS_WITH(ApertureSampler{no_stop}, Catch::Contains("aperture stop"));
   // A point no ray reaches (far outside the image circle) is a weight of 0 with
   // its reason, not an error.

@@ -98,8 +98,7 @@ TEST_CASE("the batch evaluator agrees with the reference evaluation in both form
   }
 }
 
-TEST_CASE("expanding the symmetric form gives the compiled polynomials back; pruning keeps the symmetry",
-          "[compile]") {
+TEST_CASE("expanding the symmetric form gives the compiled polynomials back; pruning keeps the symmetry", "[compile]") {
   const Lens lens = lens_file("cooke_triplet.json");
   CompileOptions o;
   o.degree = 7;

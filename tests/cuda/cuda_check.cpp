@@ -12,8 +12,8 @@
 #include "compile/prescription.h"
 #include "compile/ray_set.h"
 
-extern "C" int polyopt_cuda_trace_rays(const float* rays_in, float* rays_out, int n_rays, int repeat,
-                                       float* kernel_ms, char* message, int message_size);
+extern "C" int polyopt_cuda_trace_rays(const float* rays_in, float* rays_out, int n_rays, int repeat, float* kernel_ms,
+                                       char* message, int message_size);
 
 int main() {
   using namespace polyopt;
@@ -36,7 +36,8 @@ int main() {
   }
   char message[256] = {};
   float kernel_ms = 0;
-  const int rc = polyopt_cuda_trace_rays(in.data(), out.data(), static_cast<int>(n), 5, &kernel_ms, message, sizeof message);
+  const int rc =
+      polyopt_cuda_trace_rays(in.data(), out.data(), static_cast<int>(n), 5, &kernel_ms, message, sizeof message);
   if (rc == 1) {
     fmt::print("polyopt_cuda_check: skipped: {}\n", message);
     return 77;
@@ -59,11 +60,13 @@ int main() {
     got[i].transmittance = r[4];
   }
   const Accuracy a = compare_results(exact, got, set.field);
-  fmt::print("{}: CUDA kernel (float, degree {}) vs the exact tracer (double, CPU) on {}\n", lens.name, c.degree, message);
-  fmt::print("  {} rays, {} pass both: RMS {:.3g} um, p99 {:.3g} um, max {:.3g} um (0-80 % field: RMS {:.3g} um; "
-             "80-100 %: {:.3g} um); vignetting agreement {:.2f} %\n",
-             a.rays, a.both_valid, a.all.rms_position_um, a.all.p99_position_um, a.all.max_position_um,
-             a.inner.rms_position_um, a.zones[2].rms_position_um, 100 * a.vignetting_agreement);
+  fmt::print("{}: CUDA kernel (float, degree {}) vs the exact tracer (double, CPU) on {}\n", lens.name, c.degree,
+             message);
+  fmt::print(
+      "  {} rays, {} pass both: RMS {:.3g} um, p99 {:.3g} um, max {:.3g} um (0-80 % field: RMS {:.3g} um; "
+      "80-100 %: {:.3g} um); vignetting agreement {:.2f} %\n",
+      a.rays, a.both_valid, a.all.rms_position_um, a.all.p99_position_um, a.all.max_position_um,
+      a.inner.rms_position_um, a.zones[2].rms_position_um, 100 * a.vignetting_agreement);
   fmt::print("  throughput: {:.3g} rays/s ({} rays, best of 5 kernel runs, {:.3f} ms)\n", n / (kernel_ms / 1000.0), n,
              kernel_ms);
   // The OpenCL float kernel's figures at degree 9 (README, Validation): 1.17 um RMS over 0-80 %.

@@ -6,8 +6,8 @@
 
 #include POLYOPT_CUDA_HEADER
 
-extern "C" int polyopt_cuda_trace_rays(const float* rays_in, float* rays_out, int n_rays, int repeat,
-                                       float* kernel_ms, char* message, int message_size) {
+extern "C" int polyopt_cuda_trace_rays(const float* rays_in, float* rays_out, int n_rays, int repeat, float* kernel_ms,
+                                       char* message, int message_size) {
   int devices = 0;
   cudaError_t status = cudaGetDeviceCount(&devices);
   if (status != cudaSuccess || devices == 0) {

@@ -119,8 +119,7 @@ TEST_CASE("c target: PREFIX_sample_rays agrees with the library's aperture sampl
     for (double sx : {0.0, 6.0, 12.0})
       for (double sy : {0.0, -5.0})
         for (double u : {0.0, 0.5, -0.95})
-          for (double v : {0.0, 0.3})
-            points.insert(points.end(), {sx, sy, u, v, c.wavelength_nm});
+          for (double v : {0.0, 0.3}) points.insert(points.end(), {sx, sy, u, v, c.wavelength_nm});
     const int n = static_cast<int>(points.size() / 5);
     out.resize(7 * static_cast<std::size_t>(n));
     for (double stop_scale : {1.0, 0.5}) {

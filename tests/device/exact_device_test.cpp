@@ -80,8 +80,7 @@ Lens aspheres() {
   lens.name = "aspheres";
   lens.surfaces = {with_conic(make_surface(25, 8, 12, OpticalMaterial::constant(1.7)), -0.8),
                    with_conic(make_surface(-60, 3, 12), 2.0, {2e-5, -3e-8, 1e-11}),
-                   with_conic(make_surface(0, 2.5, 12, OpticalMaterial::from_abbe(1.5891, 61.2)), 0.0,
-                              {1e-4, -2e-7}),
+                   with_conic(make_surface(0, 2.5, 12, OpticalMaterial::from_abbe(1.5891, 61.2)), 0.0, {1e-4, -2e-7}),
                    with_conic(make_surface(-80, 35, 12), -1.5, {-4e-6, 0, 5e-12, 0, 0, 0, 0, 1e-24})};
   return lens;
 }
@@ -90,12 +89,12 @@ Lens aspheres() {
 Lens cylinders() {
   Lens lens;
   lens.name = "cylinders";
-  lens.surfaces = {with_profile(make_surface(30, 5, 15, OpticalMaterial::constant(1.6)), Profile::cylindrical_x),
-                   make_surface(0, 5, 15),
-                   with_profile(with_conic(make_surface(-40, 5, 15, OpticalMaterial::from_abbe(1.72, 29.5)), -0.5,
-                                           {3e-6, 1e-9}),
-                                Profile::cylindrical_y),
-                   make_surface(0, 40, 15)};
+  lens.surfaces = {
+      with_profile(make_surface(30, 5, 15, OpticalMaterial::constant(1.6)), Profile::cylindrical_x),
+      make_surface(0, 5, 15),
+      with_profile(with_conic(make_surface(-40, 5, 15, OpticalMaterial::from_abbe(1.72, 29.5)), -0.5, {3e-6, 1e-9}),
+                   Profile::cylindrical_y),
+      make_surface(0, 40, 15)};
   return lens;
 }
 
@@ -106,8 +105,7 @@ Lens cassegrain() {
   lens.name = "cassegrain";
   lens.surfaces = {as_mirror(with_conic(make_surface(-400, -150, 50), -1.0)),
                    as_mirror(with_conic(make_surface(-150, 180, 20), -4.0, {1e-8})),
-                   make_surface(0, 3, 20, OpticalMaterial::from_abbe(1.5168, 64.17)),
-                   make_surface(-500, 40, 20)};
+                   make_surface(0, 3, 20, OpticalMaterial::from_abbe(1.5168, 64.17)), make_surface(-500, 40, 20)};
   return lens;
 }
 
@@ -173,8 +171,7 @@ Agreement compare(const Lens& lens, const std::vector<RayIn>& rays, const TraceO
       if (!use_float) {
         INFO(lens.name << " ray " << i << " (" << rays[i].x << ", " << rays[i].y << ", " << rays[i].dx << ", "
                        << rays[i].dy << ", " << rays[i].lambda_nm << " nm): C++ " << to_string(expected.reason)
-                       << " at " << expected.surface << ", device " << to_string(got.reason) << " at "
-                       << got.surface);
+                       << " at " << expected.surface << ", device " << to_string(got.reason) << " at " << got.surface);
         CHECK(got.reason == expected.reason);
         CHECK(got.surface == expected.surface);
       }
@@ -196,8 +193,8 @@ Agreement compare(const Lens& lens, const std::vector<RayIn>& rays, const TraceO
 
 void check_double(const Lens& lens, const std::vector<RayIn>& rays, const TraceOptions& options = {}) {
   const Agreement a = compare(lens, rays, options, false);
-  INFO(lens.name << ": " << a.valid << " of " << a.rays << " rays valid; largest differences: position "
-                 << a.position << " mm, direction " << a.direction << ", transmittance " << a.transmittance);
+  INFO(lens.name << ": " << a.valid << " of " << a.rays << " rays valid; largest differences: position " << a.position
+                 << " mm, direction " << a.direction << ", transmittance " << a.transmittance);
   CHECK(a.mismatched_blocking == 0);
   CHECK(a.position < 1e-9);
   CHECK(a.direction < 1e-9);
@@ -269,8 +266,9 @@ TEST_CASE("a kernel that does not compile throws an Error with the build log", "
 }
 
 TEST_CASE("programs are built once per source and options; a kernel runs and reads back", "[pocl]") {
-  const std::string source = "__kernel void twice(__global const int* a, __global int* b, int n) {"
-                             "  int i = get_global_id(0); if (i < n) b[i] = 2 * a[i]; }";
+  const std::string source =
+      "__kernel void twice(__global const int* a, __global int* b, int n) {"
+      "  int i = get_global_id(0); if (i < n) b[i] = 2 * a[i]; }";
   Kernel first = device().kernel(source, "", "twice");
   const std::size_t programs = device().programs_built();
   Kernel again = device().kernel(source, "", "twice");

@@ -34,7 +34,8 @@ SparsePoly make_poly(int num_vars, const std::vector<Term>& terms) {
   p.num_vars = num_vars;
   for (const Term& t : terms) {
     p.coefficients.push_back(t.c);
-    for (int v = 0; v < num_vars; ++v) p.exponents.push_back(static_cast<std::uint8_t>(v < int(t.e.size()) ? t.e[v] : 0));
+    for (int v = 0; v < num_vars; ++v)
+      p.exponents.push_back(static_cast<std::uint8_t>(v < int(t.e.size()) ? t.e[v] : 0));
   }
   return p;
 }
@@ -52,13 +53,18 @@ CompiledLens sample_lens(int num_vars) {
   lens.lambert = true;
   lens.image_distance_mm = 48.25;
   lens.output_dir = s ? -1 : 1;
-  lens.main[0] = make_poly(num_vars, {{0.02, {1}}, {48.0, {0, 0, 1}}, {-1.5e-4, {3}}, {2.5e-4, {1, 2}},
-                                      {0.75, {1, 0, 2}}, s ? Term{1e-4, {1, 0, 0, 0, 1}} : Term{0.5, {1, 0, 0, 2}}});
-  lens.main[1] = make_poly(num_vars, {{0.02, {0, 1}}, {48.0, {0, 0, 0, 1}}, {-1.5e-4, {0, 3}}, {2.5e-4, {2, 1}},
-                                      {0.75, {0, 1, 0, 2}}});
+  lens.main[0] = make_poly(num_vars, {{0.02, {1}},
+                                      {48.0, {0, 0, 1}},
+                                      {-1.5e-4, {3}},
+                                      {2.5e-4, {1, 2}},
+                                      {0.75, {1, 0, 2}},
+                                      s ? Term{1e-4, {1, 0, 0, 0, 1}} : Term{0.5, {1, 0, 0, 2}}});
+  lens.main[1] = make_poly(
+      num_vars, {{0.02, {0, 1}}, {48.0, {0, 0, 0, 1}}, {-1.5e-4, {0, 3}}, {2.5e-4, {2, 1}}, {0.75, {0, 1, 0, 2}}});
   lens.main[2] = make_poly(num_vars, {{-0.02, {1}}, {0.04, {0, 0, 1}}, {3e-6, {3}}, {-1e-5, {1, 0, 2}}});
   lens.main[3] = make_poly(num_vars, {{-0.02, {0, 1}}, {0.04, {0, 0, 0, 1}}, {3e-6, {0, 3}}, {-1e-5, {0, 1, 0, 2}}});
-  lens.modulation = make_poly(num_vars, {{0.92, {}}, {-1e-3, {2}}, {-1e-3, {0, 2}}, {-0.3, {0, 0, 2}}, {-0.3, {0, 0, 0, 2}}});
+  lens.modulation =
+      make_poly(num_vars, {{0.92, {}}, {-1e-3, {2}}, {-1e-3, {0, 2}}, {-0.3, {0, 0, 2}}, {-0.3, {0, 0, 0, 2}}});
   Aperture stop;
   stop.surface = 2;
   stop.stop = true;
@@ -270,7 +276,8 @@ TEST_CASE("blob: the frame errors have the documented texts", "[blob]") {
 
   CHECK(error_of(good.substr(0, good.size() - 1)) ==
         "lens.poly: truncated: expected " + n + " bytes, got " + std::to_string(good.size() - 1));
-  CHECK(error_of(good + "x") == "lens.poly: trailing data: expected " + n + " bytes, got " + std::to_string(good.size() + 1));
+  CHECK(error_of(good + "x") ==
+        "lens.poly: trailing data: expected " + n + " bytes, got " + std::to_string(good.size() + 1));
   b = good.substr(0, 40);
   put_u64(b, 16, 40);
   CHECK(error_of(b) == "lens.poly: length 40 is below the smallest blob (76 bytes)");
@@ -328,22 +335,27 @@ TEST_CASE("blob: content errors name the field and the value", "[blob]") {
         "lens.poly: unknown flags 0x10 (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8)");
   CHECK(patched([](std::string& b) { put_u32(b, 36, 1000); }) ==
         "lens.poly: aperture count 1000 does not fit in the " + std::to_string(good.size() - 76) + " bytes of content");
-  CHECK(patched([](std::string& b) { put_u32(b, 36, 2); }) == "lens.poly: the content ends inside aperture 1 (at byte " +
-                                                                  std::to_string(good.size() - 8) + ")");
+  CHECK(patched([](std::string& b) { put_u32(b, 36, 2); }) ==
+        "lens.poly: the content ends inside aperture 1 (at byte " + std::to_string(good.size() - 8) + ")");
   CHECK(patched([](std::string& b) { put_u32(b, 36, 0); }) == "lens.poly: 48 unexpected bytes after the last aperture");
-  CHECK(patched([](std::string& b) { put_f64(b, 40, NAN); }) == "lens.poly: lambda0 nan nm is not a positive finite wavelength");
-  CHECK(patched([](std::string& b) { put_f64(b, 40, -550); }) == "lens.poly: lambda0 -550 nm is not a positive finite wavelength");
+  CHECK(patched([](std::string& b) { put_f64(b, 40, NAN); }) ==
+        "lens.poly: lambda0 nan nm is not a positive finite wavelength");
+  CHECK(patched([](std::string& b) { put_f64(b, 40, -550); }) ==
+        "lens.poly: lambda0 -550 nm is not a positive finite wavelength");
   CHECK(patched([](std::string& b) { put_f64(b, 48, INFINITY); }) == "lens.poly: image distance inf mm is not finite");
   CHECK(patched([](std::string& b) { put_f64(b, 56, 0.5); }) == "lens.poly: output direction 0.5 is neither 1 nor -1");
   CHECK(patched([](std::string& b) { put_u32(b, 64, 1000000); }) ==
         "lens.poly: name length 1000000 does not fit in the remaining " + std::to_string(good.size() - 76) + " bytes");
   CHECK(patched([](std::string& b) { b[68] = '\0'; }) == "lens.poly: the name contains a NUL byte");
   CHECK(patched([](std::string& b) { put_u32(b, 69, 0xffffffffu); }) ==
-        "lens.poly: main x: term count 4294967295 does not fit in the remaining " + std::to_string(good.size() - 8 - 73) +
-            " bytes");
-  CHECK(patched([&](std::string& b) { put_f64(b, coefficients + 8, NAN); }) == "lens.poly: main x term 1: coefficient nan is not finite");
-  CHECK(patched([&](std::string& b) { put_f64(b, coefficients, -INFINITY); }) == "lens.poly: main x term 0: coefficient -inf is not finite");
-  CHECK(patched([&](std::string& b) { b[exponents + 4 + 3] = 2; }) == "lens.poly: main x term 1: exponents sum to 3, above the degree 2");
+        "lens.poly: main x: term count 4294967295 does not fit in the remaining " +
+            std::to_string(good.size() - 8 - 73) + " bytes");
+  CHECK(patched([&](std::string& b) { put_f64(b, coefficients + 8, NAN); }) ==
+        "lens.poly: main x term 1: coefficient nan is not finite");
+  CHECK(patched([&](std::string& b) { put_f64(b, coefficients, -INFINITY); }) ==
+        "lens.poly: main x term 0: coefficient -inf is not finite");
+  CHECK(patched([&](std::string& b) { b[exponents + 4 + 3] = 2; }) ==
+        "lens.poly: main x term 1: exponents sum to 3, above the degree 2");
   CHECK(patched([&](std::string& b) { b[exponents + 4 + 3] = static_cast<char>(255); }) ==
         "lens.poly: main x term 1: exponents sum to 256, above the degree 2");
   CHECK(patched([&](std::string& b) {
@@ -351,11 +363,16 @@ TEST_CASE("blob: content errors name the field and the value", "[blob]") {
         }) == "lens.poly: main x term 1: repeats the exponents of an earlier term");
   // The aperture fields are at the end: surface, flags, radius, x (1 term), y (1 term), checksum.
   const std::size_t ap = good.size() - 8 - 2 * (4 + 8 + 4) - 16;
-  CHECK(patched([&](std::string& b) { put_u32(b, ap, 0xffffffffu); }) == "lens.poly: aperture 0: surface index 4294967295 is out of range");
-  CHECK(patched([&](std::string& b) { put_u32(b, ap + 4, 3); }) == "lens.poly: aperture 0: unknown flags 0x3 (stop 0x1)");
-  CHECK(patched([&](std::string& b) { put_f64(b, ap + 8, -1); }) == "lens.poly: aperture 0: radius -1 mm is not positive and finite");
-  CHECK(patched([&](std::string& b) { put_f64(b, ap + 8, 0); }) == "lens.poly: aperture 0: radius 0 mm is not positive and finite");
-  CHECK(patched([&](std::string& b) { put_u32(b, ap + 32, 0); }) == "lens.poly: 12 unexpected bytes after the last aperture");
+  CHECK(patched([&](std::string& b) { put_u32(b, ap, 0xffffffffu); }) ==
+        "lens.poly: aperture 0: surface index 4294967295 is out of range");
+  CHECK(patched([&](std::string& b) { put_u32(b, ap + 4, 3); }) ==
+        "lens.poly: aperture 0: unknown flags 0x3 (stop 0x1)");
+  CHECK(patched([&](std::string& b) { put_f64(b, ap + 8, -1); }) ==
+        "lens.poly: aperture 0: radius -1 mm is not positive and finite");
+  CHECK(patched([&](std::string& b) { put_f64(b, ap + 8, 0); }) ==
+        "lens.poly: aperture 0: radius 0 mm is not positive and finite");
+  CHECK(patched([&](std::string& b) { put_u32(b, ap + 32, 0); }) ==
+        "lens.poly: 12 unexpected bytes after the last aperture");
   // And the untouched blob, resealed, still reads.
   CHECK(patched([](std::string&) {}) == "(no error)");
 }
@@ -420,9 +437,9 @@ TEST_CASE("blob: write_blob refuses a lens it cannot store", "[blob]") {
 
 TEST_CASE("blob: save_blob and load_blob go through a file", "[blob]") {
   const CompiledLens lens = sample_lens(5);
-  const std::string path =
-      (std::filesystem::temp_directory_path() / ("polyopt_blob_test_" + std::to_string(std::random_device{}()) + ".poly"))
-          .string();
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("polyopt_blob_test_" + std::to_string(std::random_device{}()) + ".poly"))
+                               .string();
   save_blob(lens, path);
   require_equal(load_blob(path), lens);
   std::remove(path.c_str());
@@ -472,7 +489,7 @@ TEST_CASE("blob: the C header reads the blob and evaluates rays as SparsePoly do
       double in[5] = {pos(rng), pos(rng), dir(rng), dir(rng), lambda(rng)};
       if (i == 0) in[2] = 0.9, in[3] = 0.5;  // not a ray
       if (i == 1) in[0] = NAN;
-      if (i == 2) in[4] = INFINITY;          // blocked with 5 variables, ignored with 4
+      if (i == 2) in[4] = INFINITY;             // blocked with 5 variables, ignored with 4
       if (i == 3) in[2] = 3e-5, in[3] = -2e-5;  // near the axis: asin(s)/s by its series
       double ref[4], ref_t, out[4], t;
       const int expected = reference_trace(lens, in, ref, &ref_t);
@@ -530,7 +547,7 @@ TEST_CASE("blob: a fitted lens keeps its domain, and the C reader tests rays aga
     for (int i = 0; i < 2000; ++i) {
       double in[5] = {pos(rng), pos(rng), dir(rng), dir(rng), lambda(rng)};
       if (i == 0) in[0] = 6, in[1] = -5, in[2] = 0.3, in[3] = -0.25;  // on the corner: inside
-      if (i == 1) in[0] = NAN;                                         // never inside
+      if (i == 1) in[0] = NAN;                                        // never inside
       const double v[5] = {in[0], in[1], in[2], in[3], in[4] - lens.wavelength_nm};
       const bool expected = lens.domain.contains(v, nv);
       INFO("ray " << i << ": " << in[0] << " " << in[1] << " " << in[2] << " " << in[3] << " " << in[4]);

@@ -50,7 +50,8 @@ std::string find_tool(const std::string& name, const std::vector<std::string>& f
   for (const std::string& c : candidates) {
     std::error_code ec;
     const auto status = fs::status(c, ec);
-    if (!ec && fs::is_regular_file(status) && (status.permissions() & fs::perms::owner_exec) != fs::perms::none) return c;
+    if (!ec && fs::is_regular_file(status) && (status.permissions() & fs::perms::owner_exec) != fs::perms::none)
+      return c;
   }
   return "";
 }
@@ -149,12 +150,13 @@ TEST_CASE("targets: one plan, the same entry points and the same code in every s
     CHECK(cuh.find("__host__ __device__ __forceinline__ " + trace + " {") != std::string::npos);
     CHECK(h.find(trace + ";") != std::string::npos);
     CHECK(c.find("\n" + trace + " {") != std::string::npos);
-    CHECK(cl.find("__kernel void lens_trace_rays(__global const LENS_REAL* rays_in, __global LENS_REAL* rays_out, int n_rays) {") !=
-          std::string::npos);
-    CHECK(cuh.find("static __global__ void lens_trace_rays(const LENS_REAL* __restrict__ rays_in, LENS_REAL* __restrict__ "
-                   "rays_out, int n_rays) {") != std::string::npos);
-    CHECK(h.find("void lens_trace_rays(const LENS_REAL* LENS_RESTRICT rays_in, LENS_REAL* LENS_RESTRICT rays_out, int n_rays);") !=
-          std::string::npos);
+    CHECK(cl.find("__kernel void lens_trace_rays(__global const LENS_REAL* rays_in, __global LENS_REAL* rays_out, int "
+                  "n_rays) {") != std::string::npos);
+    CHECK(cuh.find(
+              "static __global__ void lens_trace_rays(const LENS_REAL* __restrict__ rays_in, LENS_REAL* __restrict__ "
+              "rays_out, int n_rays) {") != std::string::npos);
+    CHECK(h.find("void lens_trace_rays(const LENS_REAL* LENS_RESTRICT rays_in, LENS_REAL* LENS_RESTRICT rays_out, int "
+                 "n_rays);") != std::string::npos);
     CHECK(h.find("extern \"C\" {") != std::string::npos);
     CHECK(c.find("#include \"lens.h\"") != std::string::npos);
     // The device function is one text in every target: the spellings differ only around it.
@@ -168,7 +170,8 @@ TEST_CASE("targets: one plan, the same entry points and the same code in every s
     CHECK(cuh.find("(CUDA C++)") != std::string::npos);
     CHECK(c.find("(C99)") != std::string::npos);
     // No dynamic allocation or host-only calls in the CUDA header.
-    for (const char* banned : {"malloc", "free(", " new ", "printf", "std::"}) CHECK(cuh.find(banned) == std::string::npos);
+    for (const char* banned : {"malloc", "free(", " new ", "printf", "std::"})
+      CHECK(cuh.find(banned) == std::string::npos);
   }
 }
 
@@ -181,7 +184,8 @@ TEST_CASE("targets: --target names", "[targets]") {
     parse_targets("opencl,cdua", "--target");
     FAIL("accepted cdua");
   } catch (const Error& e) {
-    CHECK(std::string(e.what()) == "--target: unknown target 'cdua': use opencl, cuda, c or all (did you mean 'cuda'?)");
+    CHECK(std::string(e.what()) ==
+          "--target: unknown target 'cdua': use opencl, cuda, c or all (did you mean 'cuda'?)");
   }
   CHECK_THROWS_AS(parse_targets("", "--target"), Error);
 }
@@ -209,14 +213,16 @@ TEST_CASE("targets: the C output of every corpus lens compiles as strict C99 wit
     }
     any = true;
     // -Wdouble-promotion: a float target computes in float throughout.
-    const auto [rc, output] = run_in(dir.path, cc + " -std=c99 -Wall -Wextra -Werror -pedantic -Wdouble-promotion -O2 -c" + sources);
+    const auto [rc, output] =
+        run_in(dir.path, cc + " -std=c99 -Wall -Wextra -Werror -pedantic -Wdouble-promotion -O2 -c" + sources);
     INFO(compiler << ":\n" << output);
     CHECK(rc == 0);
   }
   for (const char* compiler : {"g++", "clang++"}) {
     const std::string cxx = find_tool(compiler);
     if (cxx.empty()) continue;
-    const auto [rc, output] = run_in(dir.path, cxx + " -std=c++17 -Wall -Wextra -Werror -pedantic -fsyntax-only all.cpp");
+    const auto [rc, output] =
+        run_in(dir.path, cxx + " -std=c++17 -Wall -Wextra -Werror -pedantic -fsyntax-only all.cpp");
     INFO(compiler << ":\n" << output);
     CHECK(rc == 0);
   }
@@ -244,12 +250,20 @@ TEST_CASE("targets: the CUDA output of every corpus lens compiles with nvcc, war
     dir.write(e.prefix + ".cuh", text_of(e.lens, Target::cuda, e.options, ".cuh"));
     const std::string R = P + "_REAL", p = e.prefix;
     cu += "#include \"" + p + ".cuh\"\n";
-    cu += "__global__ void " + p + "_user_kernel(const " + R + "* in, " + R + "* out, int* valid) {\n"
-          "  " + R + " t;\n  *valid = " + p + "_trace(in, out, &t);\n}\n";
-    cu += "int " + p + "_launch(const " + R + "* in, " + R + "* out, int n) {\n"
-          "  " + p + "_trace_rays<<<(n + 255) / 256, 256>>>(in, out, n);\n"
-          "  " + R + " host_in[5] = {0, 0, 0, 0, 550}, host_out[4], t;\n"
-          "  return " + p + "_trace(host_in, host_out, &t) + (int)cudaGetLastError();\n}\n";
+    cu += "__global__ void " + p + "_user_kernel(const " + R + "* in, " + R +
+          "* out, int* valid) {\n"
+          "  " +
+          R + " t;\n  *valid = " + p + "_trace(in, out, &t);\n}\n";
+    cu += "int " + p + "_launch(const " + R + "* in, " + R +
+          "* out, int n) {\n"
+          "  " +
+          p +
+          "_trace_rays<<<(n + 255) / 256, 256>>>(in, out, n);\n"
+          "  " +
+          R +
+          " host_in[5] = {0, 0, 0, 0, 550}, host_out[4], t;\n"
+          "  return " +
+          p + "_trace(host_in, host_out, &t) + (int)cudaGetLastError();\n}\n";
   }
   dir.write("all.cu", cu);
   const auto [rc, output] = run_in(dir.path, "'" + nvcc + "' -std=c++17 -Werror all-warnings -c all.cu -o all.o");

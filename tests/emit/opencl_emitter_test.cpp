@@ -114,8 +114,8 @@ CompiledLens test_lens(int nv, double density, std::uint32_t seed) {
 
 struct Reference {
   bool valid = false;
-  bool near_edge = false;  // an aperture test within float resolution of its edge
-  double out[5] = {};      // x, y, dx, dy, transmittance
+  bool near_edge = false;    // an aperture test within float resolution of its edge
+  double out[5] = {};        // x, y, dx, dy, transmittance
   double magnitude[5] = {};  // sum of |terms|, the scale of the rounding errors
 };
 
@@ -229,10 +229,13 @@ TEST_CASE("opencl: sanitize_identifier", "[opencl]") {
 TEST_CASE("opencl: the prefix names every entry point; a bad prefix is an Error", "[opencl]") {
   const CompiledLens lens = test_lens(4, 0.3, 1);
   const std::string source = emit_opencl(lens);
-  CHECK(source.find("int test_lens_trace(const TEST_LENS_REAL in[5], TEST_LENS_REAL out[4], TEST_LENS_REAL* transmittance) {") !=
-        std::string::npos);
-  CHECK(source.find("__kernel void test_lens_trace_rays(__global const TEST_LENS_REAL* rays_in, __global TEST_LENS_REAL* "
-                    "rays_out, int n_rays) {") != std::string::npos);
+  CHECK(
+      source.find(
+          "int test_lens_trace(const TEST_LENS_REAL in[5], TEST_LENS_REAL out[4], TEST_LENS_REAL* transmittance) {") !=
+      std::string::npos);
+  CHECK(
+      source.find("__kernel void test_lens_trace_rays(__global const TEST_LENS_REAL* rays_in, __global TEST_LENS_REAL* "
+                  "rays_out, int n_rays) {") != std::string::npos);
   CHECK(source.find("#ifndef TEST_LENS_REAL\n#define TEST_LENS_REAL float\n#endif") != std::string::npos);
   CHECK(source.find("cl_khr_fp64") == std::string::npos);
   EmitOptions options;
@@ -251,7 +254,8 @@ TEST_CASE("opencl: the prefix names every entry point; a bad prefix is an Error"
   options.prefix.clear();
   options.double_precision = true;
   const std::string dp = emit_opencl(lens, options);
-  CHECK(dp.find("#pragma OPENCL EXTENSION cl_khr_fp64 : enable\n#ifndef TEST_LENS_REAL\n#define TEST_LENS_REAL double\n") !=
+  CHECK(dp.find(
+            "#pragma OPENCL EXTENSION cl_khr_fp64 : enable\n#ifndef TEST_LENS_REAL\n#define TEST_LENS_REAL double\n") !=
         std::string::npos);
 }
 
@@ -303,7 +307,8 @@ TEST_CASE("opencl: every monomial is computed exactly once, from a lower one", "
   }
 }
 
-TEST_CASE("opencl: apertures are tested in order, without branches, before the outputs; zero terms are skipped", "[opencl]") {
+TEST_CASE("opencl: apertures are tested in order, without branches, before the outputs; zero terms are skipped",
+          "[opencl]") {
   CompiledLens lens = test_lens(4, 0.5, 4);
   lens.main[0].coefficients[0] = 0;
   const std::string source = emit_opencl(lens);
@@ -352,7 +357,8 @@ TEST_CASE("opencl: the kernel builds on PoCL and agrees with SparsePoly evaluati
     bool override_to_double;  // a float source with the real type defined as double before it
     double tolerance;
   };
-  const Variant variants[] = {{"float", false, false, 1e-4}, {"double", true, false, 1e-12}, {"float overridden", false, true, 1e-12}};
+  const Variant variants[] = {
+      {"float", false, false, 1e-4}, {"double", true, false, 1e-12}, {"float overridden", false, true, 1e-12}};
   for (int nv : {4, 5}) {
     const CompiledLens lens = test_lens(nv, 0.6, 10 + nv);
     for (const Variant& variant : variants) {
@@ -362,8 +368,10 @@ TEST_CASE("opencl: the kernel builds on PoCL and agrees with SparsePoly evaluati
       options.double_precision = variant.double_precision;
       std::string source = emit_opencl(lens, options);
       if (variant.override_to_double)
-        source = "#pragma OPENCL EXTENSION cl_khr_fp64 : enable\n#define TEST_LENS_REAL double\n"
-                 "#define TEST_LENS_LITERAL(v) v\n" + source;
+        source =
+            "#pragma OPENCL EXTENSION cl_khr_fp64 : enable\n#define TEST_LENS_REAL double\n"
+            "#define TEST_LENS_LITERAL(v) v\n" +
+            source;
       const bool dp = variant.double_precision || variant.override_to_double;
       // Warnings are errors (PoCL takes no -Wdouble-promotion: the float literals are checked above).
       Kernel kernel = context.kernel(source, "-Werror", "test_lens_trace_rays");

@@ -17,50 +17,41 @@
 using namespace polyopt;
 
 namespace {
-Lens lens_file(const std::string &name) {
-  return load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/" + name);
-}
-} // namespace
+Lens lens_file(const std::string& name) { return load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/" + name); }
+}  // namespace
 
-TEST_CASE("sampling emitter: the entry points are there, with only the emitted "
-          "file's macros",
-          "[opencl]") {
+TEST_CASE(
+    "sampling emitter: the entry points are there, with only the emitted "
+    "file's macros",
+    "[opencl]") {
   CompileOptions o;
   o.degree = 5;
   const CompiledLens c = compile_lens(lens_file("double_gauss_50mm.json"), o);
   const std::string source = emit_opencl(c);
   const std::string p = sanitize_identifier(c.name), P = [&] {
     std::string s = p;
-    for (char &ch : s)
-      ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+    for (char& ch : s) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
     return s;
   }();
-  CHECK(source.find("int " + p + "_sample_aperture(const " + P +
-                    "_REAL sensor[2], const " + P + "_REAL stop[2], " + P +
-                    "_REAL lambda_nm, " + P + "_REAL ray[4], " + P +
-                    "_REAL* weight)") != std::string::npos);
-  CHECK(source.find("__kernel void " + p + "_sample_rays(") !=
-        std::string::npos);
+  CHECK(source.find("int " + p + "_sample_aperture(const " + P + "_REAL sensor[2], const " + P + "_REAL stop[2], " + P +
+                    "_REAL lambda_nm, " + P + "_REAL ray[4], " + P + "_REAL* weight)") != std::string::npos);
+  CHECK(source.find("__kernel void " + p + "_sample_rays(") != std::string::npos);
   // No bare floating literal in the sampling code, and no hard-coded real type.
   const std::string sampling = emit_sampling_opencl(c, p, P);
   std::string code = std::regex_replace(sampling, std::regex("//[^\n]*"), "");
-  code =
-      std::regex_replace(code, std::regex(P + "_LITERAL\\([-+0-9.e]+\\)"), "L");
-  CHECK_FALSE(std::regex_search(
-      code, std::regex("[0-9]\\.[0-9]|[0-9]e[-+]?[0-9]|\\.[0-9]")));
+  code = std::regex_replace(code, std::regex(P + "_LITERAL\\([-+0-9.e]+\\)"), "L");
+  CHECK_FALSE(std::regex_search(code, std::regex("[0-9]\\.[0-9]|[0-9]e[-+]?[0-9]|\\.[0-9]")));
   code = std::regex_replace(code, std::regex(p + "|" + P),
-                            "LENS"); // the lens's name says "double"
+                            "LENS");  // the lens's name says "double"
   CHECK(code.find("double") == std::string::npos);
   CHECK(code.find("float") == std::string::npos);
   // A lens without a stop among its apertures gets no sampler, and says so.
   CompiledLens no_stop = c;
   no_stop.apertures.clear();
-  CHECK(emit_sampling_opencl(no_stop, p, P).find("No aperture stop") !=
-        std::string::npos);
+  CHECK(emit_sampling_opencl(no_stop, p, P).find("No aperture stop") != std::string::npos);
 }
 
-TEST_CASE("sampling emitter: the kernel agrees with ApertureSampler on PoCL",
-          "[opencl][pocl]") {
+TEST_CASE("sampling emitter: the kernel agrees with ApertureSampler on PoCL", "[opencl][pocl]") {
   OpenCLContext context;
   INFO("device: " << context.info().to_string());
   const Lens lens = lens_file("double_gauss_50mm.json");
@@ -77,36 +68,29 @@ TEST_CASE("sampling emitter: the kernel agrees with ApertureSampler on PoCL",
         for (int i = 0; i < 9; ++i)
           for (int j = 0; j < 9; ++j) {
             const double u = -1 + (i + 0.5) / 4.5, v = -1 + (j + 0.5) / 4.5;
-            if (u * u + v * v > 1)
-              continue;
-            points.insert(points.end(),
-                          {fx * 18, fy * 12, u, v, c.wavelength_nm});
+            if (u * u + v * v > 1) continue;
+            points.insert(points.end(), {fx * 18, fy * 12, u, v, c.wavelength_nm});
           }
     const int n = static_cast<int>(points.size() / 5);
     for (bool dp : {true, false}) {
-      if (dp && !context.info().fp64)
-        continue;
+      if (dp && !context.info().fp64) continue;
       EmitOptions e;
       e.double_precision = dp;
       const std::string source = emit_opencl(c, e);
-      Kernel kernel = context.kernel(
-          source, "-Werror", sanitize_identifier(c.name) + "_sample_rays");
+      Kernel kernel = context.kernel(source, "-Werror", sanitize_identifier(c.name) + "_sample_rays");
       for (double scale : {1.0, 0.5}) {
-        INFO("reverse " << reverse << ", double " << dp << ", stop scale "
-                        << scale);
+        INFO("reverse " << reverse << ", double " << dp << ", stop scale " << scale);
         std::vector<double> result(7 * n);
         if (dp) {
           DeviceBuffer in = context.upload(points);
-          DeviceBuffer out =
-              context.create_buffer(7 * n * sizeof(double), CL_MEM_WRITE_ONLY);
+          DeviceBuffer out = context.create_buffer(7 * n * sizeof(double), CL_MEM_WRITE_ONLY);
           kernel.set_args(in, out, n, scale);
           context.run(kernel, n);
           result = context.read<double>(out, 7 * n);
         } else {
           const std::vector<float> pf(points.begin(), points.end());
           DeviceBuffer in = context.upload(pf);
-          DeviceBuffer out =
-              context.create_buffer(7 * n * sizeof(float), CL_MEM_WRITE_ONLY);
+          DeviceBuffer out = context.create_buffer(7 * n * sizeof(float), CL_MEM_WRITE_ONLY);
           kernel.set_args(in, out, n, static_cast<float>(scale));
           context.run(kernel, n);
           const std::vector<float> f = context.read<float>(out, 7 * n);
@@ -114,21 +98,18 @@ TEST_CASE("sampling emitter: the kernel agrees with ApertureSampler on PoCL",
         }
         int agree = 0, valid = 0;
         for (int i = 0; i < n; ++i) {
-          const double *pt = &points[5 * i];
+          const double* pt = &points[5 * i];
           const ApertureSample s = cpu.sample(pt, pt + 2, pt[4], scale);
-          const double *got = &result[7 * i];
+          const double* got = &result[7 * i];
           const bool got_valid = got[5] == 0;
-          INFO("point " << pt[0] << " " << pt[1] << " " << pt[2] << " " << pt[3]
-                        << ": cpu " << describe(s.status, s.surface) << " w "
-                        << s.weight << ", device status " << got[5] << " w "
+          INFO("point " << pt[0] << " " << pt[1] << " " << pt[2] << " " << pt[3] << ": cpu "
+                        << describe(s.status, s.surface) << " w " << s.weight << ", device status " << got[5] << " w "
                         << got[4]);
           agree += got_valid == s.valid;
-          if (!(got_valid && s.valid))
-            continue;
+          if (!(got_valid && s.valid)) continue;
           ++valid;
           const double tol = dp ? 1e-9 : 2e-3;
-          for (int k = 0; k < 4; ++k)
-            CHECK(std::abs(got[k] - s.ray[k]) < tol * (1 + std::abs(s.ray[k])));
+          for (int k = 0; k < 4; ++k) CHECK(std::abs(got[k] - s.ray[k]) < tol * (1 + std::abs(s.ray[k])));
           CHECK(std::abs(got[4] / s.weight - 1) < (dp ? 1e-7 : 2e-2));
           CHECK(got[6] <= 30);
         }

@@ -57,7 +57,8 @@ TEST_CASE("each corpus lens's paraxial focal length matches its source within 0.
     CHECK(std::abs(p.x.efl - fx) <= 0.005 * std::abs(fx));
     // The image plane of the prescription is at its paraxial focus.
     CAPTURE(p.y.image_distance, lens.surfaces.back().thickness);
-    CHECK(std::abs(p.y.image_distance - lens.surfaces.back().thickness) <= 0.002 * std::abs(lens.focal_length_mm) + 0.01);
+    CHECK(std::abs(p.y.image_distance - lens.surfaces.back().thickness) <=
+          0.002 * std::abs(lens.focal_length_mm) + 0.01);
   }
 }
 
@@ -69,7 +70,8 @@ TEST_CASE("each corpus lens has consistent rims", "[corpus]") {
     int stops = 0;
     for (const auto& s : lens.surfaces) {
       stops += s.stop;
-      if (s.radius != 0 && s.profile == Profile::rotational && s.conic == 0) CHECK(s.semi_diameter <= std::abs(s.radius));
+      if (s.radius != 0 && s.profile == Profile::rotational && s.conic == 0)
+        CHECK(s.semi_diameter <= std::abs(s.radius));
     }
     CHECK(stops == 1);
   }

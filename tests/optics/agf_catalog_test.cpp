@@ -105,25 +105,31 @@ TEST_CASE("AGF: Herzberger, Sellmeier 2 and 4, Conrady, Handbook 1 and 2 as the 
     double (*n)(const std::vector<double>&, double);
   };
   const Case cases[] = {
-      {3, {1.5, 0.004, 0.0001, -0.003, 1e-5, -1e-7},
+      {3,
+       {1.5, 0.004, 0.0001, -0.003, 1e-5, -1e-7},
        [](const std::vector<double>& c, double L) {
          const double M = 1 / (L * L - 0.028);
          return c[0] + c[1] * M + c[2] * M * M + c[3] * L * L + c[4] * std::pow(L, 4) + c[5] * std::pow(L, 6);
        }},
-      {4, {0.1, 1.1, 0.08, 0.01, 0.3},
+      {4,
+       {0.1, 1.1, 0.08, 0.01, 0.3},
        [](const std::vector<double>& c, double L) {
          const double L2 = L * L;
          return std::sqrt(1 + c[0] + c[1] * L2 / (L2 - c[2] * c[2]) + c[3] / (L2 - c[4] * c[4]));
        }},
-      {5, {1.49, 0.006, 0.0002},
+      {5,
+       {1.49, 0.006, 0.0002},
        [](const std::vector<double>& c, double L) { return c[0] + c[1] / L + c[2] / std::pow(L, 3.5); }},
-      {7, {2.27, 0.011, 0.012, 0.01},
+      {7,
+       {2.27, 0.011, 0.012, 0.01},
        [](const std::vector<double>& c, double L) { return std::sqrt(c[0] + c[1] / (L * L - c[2]) - c[3] * L * L); }},
-      {8, {1.3, 0.97, 0.01, 0.01},
+      {8,
+       {1.3, 0.97, 0.01, 0.01},
        [](const std::vector<double>& c, double L) {
          return std::sqrt(c[0] + c[1] * L * L / (L * L - c[2]) - c[3] * L * L);
        }},
-      {9, {1.2, 1.05, 0.007, 0.9, 100},
+      {9,
+       {1.2, 1.05, 0.007, 0.9, 100},
        [](const std::vector<double>& c, double L) {
          const double L2 = L * L;
          return std::sqrt(c[0] + c[1] * L2 / (L2 - c[2]) + c[3] * L2 / (L2 - c[4]));
@@ -173,7 +179,8 @@ TEST_CASE("AGF: malformed catalogues are refused with the line", "[agf]") {
     return std::string();
   };
   CHECK(error_of("CD 1 2 3\n") == "t.agf:1: CD record before the first glass (NM)");
-  CHECK(error_of("NM G 14 0 1.5 60 0 0\nCD 1 2 3\n") == "t.agf:1: glass G: dispersion formula 14 is not an AGF formula (1 to 13)");
+  CHECK(error_of("NM G 14 0 1.5 60 0 0\nCD 1 2 3\n") ==
+        "t.agf:1: glass G: dispersion formula 14 is not an AGF formula (1 to 13)");
   CHECK(error_of("NM G 1 0 1.5 60 0 0\nLD 0.3 2.5\n") == "t.agf:1: glass G has no CD record (dispersion coefficients)");
   CHECK(error_of("NM G 1 0 1.5 60 0 0\nCD 2.56 0 0 0 0 0\nLD 0.3 2.5\n") ==
         "t.agf:1: glass G: the CD coefficients give nd = 1.600000, but the NM record says 1.5");

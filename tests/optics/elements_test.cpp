@@ -228,11 +228,11 @@ TEST_CASE("propagate and two_plane converge to the exact maps like s^(order)", "
       "propagate(25)", [](int d) { return propagate(25.0, d); }, [](const Ray& r) { return exact_propagate(r, 25); },
       {2, -1, 0.3, 0.2}, kDegreesTo7);
   check_convergence(
-      "propagate(-15)", [](int d) { return propagate(-15.0, d); },
-      [](const Ray& r) { return exact_propagate(r, -15); }, {2, -1, -0.25, 0.35}, kDegrees);
+      "propagate(-15)", [](int d) { return propagate(-15.0, d); }, [](const Ray& r) { return exact_propagate(r, -15); },
+      {2, -1, -0.25, 0.35}, kDegrees);
   check_convergence(
-      "two_plane(100)", [](int d) { return two_plane(100.0, d); },
-      [](const Ray& r) { return exact_two_plane(r, 100); }, {30, -20, 10, 5}, kDegreesTo7);
+      "two_plane(100)", [](int d) { return two_plane(100.0, d); }, [](const Ray& r) { return exact_two_plane(r, 100); },
+      {30, -20, 10, 5}, kDegreesTo7);
 }
 
 TEST_CASE("spherical elements converge to the exact surface like s^(order)", "[optics][elements][convergence]") {
@@ -270,12 +270,12 @@ TEST_CASE("aspheric elements converge to the exact surface like s^(order)", "[op
   check_convergence(
       "refract_aspheric(50, -0.7, {2e-6, -3e-9}, 1, 1.5)",
       [&](int d) { return refract_aspheric(50, -0.7, a, 1, 1.5, d); },
-      tracer_reference(make_surface(50, Profile::rotational, false, 1.5, -0.7, a)), {10, -6, 0.12, 0.1},
-      kDegreesTo7);
+      tracer_reference(make_surface(50, Profile::rotational, false, 1.5, -0.7, a)), {10, -6, 0.12, 0.1}, kDegreesTo7);
   check_convergence(
-      "refract_aspheric(-40, 0.5, {-1e-6}, 1.6, 1)", [](int d) { return refract_aspheric(-40, 0.5, {-1e-6}, 1.6, 1, d); },
-      transfer_reference(make_surface(-40, Profile::rotational, false, 1, 0.5, {-1e-6}), 1.6, 1),
-      {-6, 5, 0.1, 0.1}, kDegrees);
+      "refract_aspheric(-40, 0.5, {-1e-6}, 1.6, 1)",
+      [](int d) { return refract_aspheric(-40, 0.5, {-1e-6}, 1.6, 1, d); },
+      transfer_reference(make_surface(-40, Profile::rotational, false, 1, 0.5, {-1e-6}), 1.6, 1), {-6, 5, 0.1, 0.1},
+      kDegrees);
   check_convergence(
       "reflect_aspheric(-100, -1, {5e-7})", [](int d) { return reflect_aspheric(-100, -1, {5e-7}, d); },
       tracer_reference(make_surface(-100, Profile::rotational, true, 1, -1, {5e-7})), {15, 10, 0.1, -0.12},
@@ -295,12 +295,13 @@ TEST_CASE("an asphere with k = 0 and no asphericity is the sphere", "[optics][el
     const double diff = max_coefficient_diff(refract_aspheric(50, 0, {0.0, 0.0}, 1, 1.5, degree), sphere);
     CAPTURE(diff);
     CHECK(diff < 1e-12);
-    const double mirror_diff = max_coefficient_diff(reflect_aspheric(-70, 0, {0.0}, degree), reflect_spherical(-70, degree));
+    const double mirror_diff =
+        max_coefficient_diff(reflect_aspheric(-70, 0, {0.0}, degree), reflect_spherical(-70, degree));
     CAPTURE(mirror_diff);
     CHECK(mirror_diff < 1e-12);
     // A paraboloid through both paths.
-    const double conic_diff =
-        max_coefficient_diff(refract_aspheric(40, -1, {0.0}, 1, 1.6, degree), refract_aspheric(40, -1, {}, 1, 1.6, degree));
+    const double conic_diff = max_coefficient_diff(refract_aspheric(40, -1, {0.0}, 1, 1.6, degree),
+                                                   refract_aspheric(40, -1, {}, 1, 1.6, degree));
     CAPTURE(conic_diff);
     CHECK(conic_diff < 1e-12);
   }
@@ -503,9 +504,9 @@ TEST_CASE("a composed multi-surface lens converges to trace_exact like s^(order)
       const TraceResult out = trace_exact(lens, in, TraceOptions{image, false, false});
       return Ray{out.x, out.y, out.dx, out.dy};
     };
-    check_convergence(
-        mirror ? "mixed lens with a mirror" : "mixed lens", [&](int d) { return compose_elements(lens, image, d); },
-        exact, {4, -3, 0.04, 0.05}, {1, 3, 5, 7});
+    check_convergence(mirror ? "mixed lens with a mirror" : "mixed lens",
+                      [&](int d) { return compose_elements(lens, image, d); }, exact, {4, -3, 0.04, 0.05},
+                      {1, 3, 5, 7});
   }
 }
 

@@ -161,7 +161,8 @@ TEST_CASE("from_abbe reproduces nd and vd with the Cauchy model", "[material]") 
   CHECK(B > 0.0);
   // A glass of N-BK7's nd and vd is close to N-BK7 across the visible.
   const OpticalMaterial bk7("N-BK7");
-  for (const double lambda_nm : {450.0, 550.0, 650.0}) CHECK(std::abs(m.get_index(lambda_nm) - bk7.get_index(lambda_nm)) < 5e-4);
+  for (const double lambda_nm : {450.0, 550.0, 650.0})
+    CHECK(std::abs(m.get_index(lambda_nm) - bk7.get_index(lambda_nm)) < 5e-4);
 
   CHECK(error_text_of([] { OpticalMaterial::from_abbe(0.9, 50.0); }) ==
         "glass nd = 0.9 is not a finite index of at least 1");
@@ -204,8 +205,8 @@ TEST_CASE("constant materials", "[material]") {
 
 TEST_CASE("glass lookup ignores case, blanks and underscores", "[material]") {
   const OpticalMaterial reference("N-BK7");
-  for (const char* spelling : {"n-bk7", "N-bk7", " N-BK7 ", "N - BK 7", "n-bk_7", "\tN-BK7\n", "schott:n-bk7",
-                               "Schott : N-BK7"}) {
+  for (const char* spelling :
+       {"n-bk7", "N-bk7", " N-BK7 ", "N - BK 7", "n-bk_7", "\tN-BK7\n", "schott:n-bk7", "Schott : N-BK7"}) {
     INFO(spelling);
     const OpticalMaterial m(spelling);
     CHECK(m.name() == "N-BK7");
@@ -253,7 +254,8 @@ TEST_CASE("unknown glasses are errors with a did-you-mean list", "[material]") {
   CHECK(error_text("  ") == "empty glass name");
   CHECK(error_text("HOYA:F2") == "unknown glass 'HOYA:F2' (did you mean 'SCHOTT:F2', 'CDGM:F2', 'HIKARI:F2'?)");
   CHECK(error_text("OHARA:N-BK7") == "unknown glass 'OHARA:N-BK7' (did you mean 'SCHOTT:N-BK7'?)");
-  CHECK(error_text("OHARA:S-BSL8") == "unknown glass 'OHARA:S-BSL8' (did you mean 'OHARA:S-BSL7', 'OHARA:S-BSM18', 'OHARA:S-BSM2'?)");
+  CHECK(error_text("OHARA:S-BSL8") ==
+        "unknown glass 'OHARA:S-BSL8' (did you mean 'OHARA:S-BSL7', 'OHARA:S-BSM18', 'OHARA:S-BSM2'?)");
   CHECK(error_text("OHRA:S-BSL7") == "unknown glass maker 'OHRA' in 'OHRA:S-BSL7' (did you mean 'OHARA'?)");
   CHECK(error_text("SCHOTT:air") == "unknown glass 'SCHOTT:air'");
 }
@@ -266,12 +268,15 @@ TEST_CASE("internal transmittance follows the extinction table", "[material]") {
   CHECK(bk7.internal_transmittance(500.0, 25.0) == Approx(0.994).margin(6e-4));
   CHECK(bk7.internal_transmittance(700.0, 25.0) == Approx(0.996).margin(6e-4));
   // At a table wavelength, exp(-4 pi k d / lambda) with k = 9.5781e-9 at 0.5 um.
-  CHECK(bk7.internal_transmittance(500.0, 10.0) == Approx(std::exp(-4.0 * kPi * 9.5781e-9 * 10.0 / 5e-4)).epsilon(1e-13));
+  CHECK(bk7.internal_transmittance(500.0, 10.0) ==
+        Approx(std::exp(-4.0 * kPi * 9.5781e-9 * 10.0 / 5e-4)).epsilon(1e-13));
   // Between entries k is linear in the wavelength: (0.5 um, 9.5781e-9) .. (0.546 um, 6.9658e-9).
   const double k_mid = 0.5 * (9.5781e-9 + 6.9658e-9);
-  CHECK(bk7.internal_transmittance(523.0, 10.0) == Approx(std::exp(-4.0 * kPi * k_mid * 10.0 / 5.23e-4)).epsilon(1e-13));
+  CHECK(bk7.internal_transmittance(523.0, 10.0) ==
+        Approx(std::exp(-4.0 * kPi * k_mid * 10.0 / 5.23e-4)).epsilon(1e-13));
   // Beyond the table k is the end value (k = 2.8607e-6 at 0.3 um).
-  CHECK(bk7.internal_transmittance(250.0, 1.0) == Approx(std::exp(-4.0 * kPi * 2.8607e-6 * 1.0 / 2.5e-4)).epsilon(1e-13));
+  CHECK(bk7.internal_transmittance(250.0, 1.0) ==
+        Approx(std::exp(-4.0 * kPi * 2.8607e-6 * 1.0 / 2.5e-4)).epsilon(1e-13));
 
   // In (0, 1], 1 over no path, decreasing with path, multiplicative over paths, for every glass.
   for (const auto& g : OpticalMaterial::catalogue()) {
@@ -303,9 +308,11 @@ TEST_CASE("internal transmittance follows the extinction table", "[material]") {
 }
 
 TEST_CASE("index<T> is get_index for double and differentiates correctly for a dual number", "[material]") {
-  const std::vector<OpticalMaterial> materials = {OpticalMaterial("N-BK7"), OpticalMaterial("CDGM:F2"),
+  const std::vector<OpticalMaterial> materials = {OpticalMaterial("N-BK7"),
+                                                  OpticalMaterial("CDGM:F2"),
                                                   OpticalMaterial("SUMITA:K-LaFK50(M)"),
-                                                  OpticalMaterial::from_abbe(1.6, 40.0), OpticalMaterial::constant(1.7),
+                                                  OpticalMaterial::from_abbe(1.6, 40.0),
+                                                  OpticalMaterial::constant(1.7),
                                                   OpticalMaterial()};
   for (const auto& m : materials) {
     for (const double lambda_nm : {420.0, kLambdaF, kLambdaD, kLambdaC, 900.0}) {

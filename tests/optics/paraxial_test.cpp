@@ -94,8 +94,8 @@ Lens lens_of(const std::vector<Surface>& surfaces) {
 std::vector<HandSurface> hand_section(const Lens& lens, bool x_section) {
   std::vector<HandSurface> s;
   for (const Surface& surf : lens.surfaces) {
-    const bool flat = (x_section && surf.profile == Profile::cylindrical_y) ||
-                      (!x_section && surf.profile == Profile::cylindrical_x);
+    const bool flat =
+        (x_section && surf.profile == Profile::cylindrical_y) || (!x_section && surf.profile == Profile::cylindrical_x);
     s.push_back({flat ? 0.0 : surf.curvature(), surf.material.get_index(550), surf.thickness});
   }
   return s;
@@ -349,8 +349,7 @@ TEST_CASE("find_focus and get_magnification on two-plane systems", "[optics][par
     }
   }
   SECTION("float systems, as in the supplement") {
-    const System44f system =
-        two_plane(static_cast<float>(dist0)) >> compose(singlet(), 5).cast<float>();
+    const System44f system = two_plane(static_cast<float>(dist0)) >> compose(singlet(), 5).cast<float>();
     Lens lens = singlet();
     lens.object_at_infinity = false;
     lens.object_distance_mm = dist0;

@@ -64,8 +64,7 @@ struct Asphere {
 /// The sag z(h) = (1 - sqrt(1 - (1 + k) c^2 h^2)) / ((1 + k) c) + sum A_{2j+4} h^(2j+4)
 /// (c h^2 / 2 for the paraboloid k = -1), and its derivative dz/dh.
 double sag_of(const Asphere& p, double h) {
-  double z = p.k == -1 ? p.c * h * h / 2
-                       : (1 - std::sqrt(1 - (1 + p.k) * p.c * p.c * h * h)) / ((1 + p.k) * p.c);
+  double z = p.k == -1 ? p.c * h * h / 2 : (1 - std::sqrt(1 - (1 + p.k) * p.c * p.c * h * h)) / ((1 + p.k) * p.c);
   for (std::size_t j = 0; j < p.a.size(); ++j) z += p.a[j] * std::pow(h, 2.0 * j + 4);
   return z;
 }
@@ -164,15 +163,14 @@ TEST_CASE("ray_transfer: Fresnel transmittance from glass into air, below the cr
   }
 }
 
-TEST_CASE("ray_transfer: a ray parallel to the axis at height h hits a conic or asphere at z = sag(h)",
-          "[tracer]") {
+TEST_CASE("ray_transfer: a ray parallel to the axis at height h hits a conic or asphere at z = sag(h)", "[tracer]") {
   const double n = 1.7;
   const std::vector<Asphere> profiles = {
-      {1 / 40.0, 0, {}},            // sphere
-      {1 / 40.0, -1, {}},           // paraboloid
-      {1 / 40.0, -2.5, {}},         // hyperboloid
-      {1 / 40.0, -0.6, {}},         // prolate ellipsoid
-      {-1 / 30.0, 1.5, {}},         // oblate ellipsoid, concave
+      {1 / 40.0, 0, {}},             // sphere
+      {1 / 40.0, -1, {}},            // paraboloid
+      {1 / 40.0, -2.5, {}},          // hyperboloid
+      {1 / 40.0, -0.6, {}},          // prolate ellipsoid
+      {-1 / 30.0, 1.5, {}},          // oblate ellipsoid, concave
       {1 / 40.0, 0, {2e-5, -3e-8}},  // aspheric sphere
       {-1 / 35.0, -1.2, {-1e-5, 4e-8, -1e-11}},
   };
@@ -250,10 +248,8 @@ TEST_CASE("ray_transfer: total internal reflection at and past the critical angl
     CHECK((nearest == BlockReason::total_internal_reflection || nearest == BlockReason::none));
     for (double past : {critical_dx * (1 + 1e-12), critical_dx * (1 + 1e-9), 0.9}) {
       CAPTURE(past);
-      CHECK(step(exit, PlaneRay<double>{0, 0, past, 0, 1.0}, n, 1.0).reason ==
-            BlockReason::total_internal_reflection);
-      CHECK(step(exit, PlaneRay<double>{0, 0, 0, past, 1.0}, n, 1.0).reason ==
-            BlockReason::total_internal_reflection);
+      CHECK(step(exit, PlaneRay<double>{0, 0, past, 0, 1.0}, n, 1.0).reason == BlockReason::total_internal_reflection);
+      CHECK(step(exit, PlaneRay<double>{0, 0, 0, past, 1.0}, n, 1.0).reason == BlockReason::total_internal_reflection);
     }
     // Just before it the ray passes, grazing, with almost nothing transmitted.
     const double before = critical_dx * (1 - 1e-9);

@@ -431,7 +431,8 @@ std::vector<std::string> outputs(const TempDir& dir) {
 
 TEST_CASE("polyopt plot: --json is what the SVG file shows", "[cli][plot]") {
   TempDir dir;
-  const Run r = run_polyopt(dir, "plot " + quote(source_path("lenses/tessar.json")) + " --kind layout -o tessar.svg --json");
+  const Run r =
+      run_polyopt(dir, "plot " + quote(source_path("lenses/tessar.json")) + " --kind layout -o tessar.svg --json");
   INFO(r.err);
   REQUIRE(r.status == 0);
   const json j = json::parse(r.out);
@@ -470,15 +471,18 @@ TEST_CASE("polyopt plot and report: bad options get clear errors and write nothi
     const Run r = run_polyopt(dir, c.args);
     INFO(c.args << "\n" << r.err);
     CHECK(r.status == 1);
-    if (c.error.back() == '\n') CHECK(r.err == c.error);
-    else CHECK(r.err.find(c.error) != std::string::npos);
+    if (c.error.back() == '\n')
+      CHECK(r.err == c.error);
+    else
+      CHECK(r.err.find(c.error) != std::string::npos);
     CHECK(outputs(dir).empty());
   }
 }
 
 TEST_CASE("polyopt report: a self-contained page that headless Chromium shows without errors", "[cli][plot]") {
   TempDir dir;
-  const Run r = run_polyopt(dir, "report " + quote(source_path("lenses/cooke_triplet.json")) + " --degree 3 -o report.html");
+  const Run r =
+      run_polyopt(dir, "report " + quote(source_path("lenses/cooke_triplet.json")) + " --degree 3 -o report.html");
   INFO(r.err);
   REQUIRE(r.status == 0);
   const std::string html = read_bytes(dir / "report.html");
@@ -487,7 +491,8 @@ TEST_CASE("polyopt report: a self-contained page that headless Chromium shows wi
   CHECK(html.find("src=") == std::string::npos);
   CHECK(html.find("<link") == std::string::npos);
   CHECK(std::regex_replace(html, std::regex("http://www.w3.org/2000/svg"), "").find("http") == std::string::npos);
-  for (const auto& kind : plot::plot_kinds()) CHECK(html.find(std::string("<h2 id=\"") + kind.name) != std::string::npos);
+  for (const auto& kind : plot::plot_kinds())
+    CHECK(html.find(std::string("<h2 id=\"") + kind.name) != std::string::npos);
   CHECK(html.find("Accuracy per field zone") != std::string::npos);
   CHECK(html.find("measured on the CPU") != std::string::npos);
   std::string chromium;
@@ -500,8 +505,10 @@ TEST_CASE("polyopt report: a self-contained page that headless Chromium shows wi
     WARN("skipped the Chromium check: no chromium on PATH (Debian package chromium, in scripts/setup.sh)");
     return;
   }
-  const std::string flags = " --headless --no-sandbox --disable-gpu --disable-dev-shm-usage --no-first-run "
-                            "--user-data-dir=" + quote(dir / ".profile") + " --enable-logging=stderr --v=0 ";
+  const std::string flags =
+      " --headless --no-sandbox --disable-gpu --disable-dev-shm-usage --no-first-run "
+      "--user-data-dir=" +
+      quote(dir / ".profile") + " --enable-logging=stderr --v=0 ";
   const std::string url = quote("file://" + (dir / "report.html"));
   REQUIRE(shell("timeout 120 " + chromium + flags + "--window-size=1000,1600 --screenshot=" + quote(dir / "shot.png") +
                 " " + url + " >/dev/null 2>" + quote(dir / ".chromium_err")) == 0);

@@ -84,8 +84,8 @@ const std::vector<int> kRingDegrees = {0, 1, 3, 5, 9, kMaxDegree};
 
 }  // namespace
 
-TEMPLATE_TEST_CASE("TruncPoly multiplication is commutative, associative and distributes over +",
-                   "[poly][trunc_poly]", Var<2>, Var<3>, Var<4>, Var<5>, Var<6>) {
+TEMPLATE_TEST_CASE("TruncPoly multiplication is commutative, associative and distributes over +", "[poly][trunc_poly]",
+                   Var<2>, Var<3>, Var<4>, Var<5>, Var<6>) {
   constexpr int N = TestType::value;
   using P = TruncPoly<double, N>;
   std::mt19937 rng(1234 + N);
@@ -128,8 +128,7 @@ TEST_CASE("a product's coefficients are the sums over pairs of monomials", "[pol
   CHECK(rel_diff(ab, expected) < 1e-13);
 }
 
-TEST_CASE("truncation: nothing above the working degree survives, mixed degrees take the lower",
-          "[poly][trunc_poly]") {
+TEST_CASE("truncation: nothing above the working degree survives, mixed degrees take the lower", "[poly][trunc_poly]") {
   using P = Poly4d;
   std::mt19937 rng(99);
   const P a = random_poly<double, 4>(5, rng), b = random_poly<double, 4>(3, rng);
@@ -244,8 +243,8 @@ TEST_CASE("MonomialIndex numbers the monomials in graded order", "[poly][monomia
         if (idx.index_of(e.data()) != i || idx.degree_of(i) != sum) ok = false;
         if (i > 0) {
           if (idx.degree_of(i) < idx.degree_of(i - 1)) ok = false;
-          if (idx.degree_of(i) == idx.degree_of(i - 1) && !std::lexicographical_compare(e.begin(), e.end(),
-                                                                                         prev.begin(), prev.end()))
+          if (idx.degree_of(i) == idx.degree_of(i - 1) &&
+              !std::lexicographical_compare(e.begin(), e.end(), prev.begin(), prev.end()))
             ok = false;
           // The parent tree: x^e_i = x^e_parent * x_var, var the last variable used.
           std::vector<int> pe(n);
@@ -347,8 +346,7 @@ TEST_CASE("composition is associative for inner systems without constant terms",
   }
 }
 
-TEST_CASE("composition agrees with evaluation: (a >> b)(x) = b(a(x)) to the truncation order",
-          "[poly][compose]") {
+TEST_CASE("composition agrees with evaluation: (a >> b)(x) = b(a(x)) to the truncation order", "[poly][compose]") {
   // a and b are exact polynomials of degree 2; their composition (degree 4) is exact at degree 4.
   std::mt19937 rng(31);
   auto a = random_system<double, 3, 3>(2, rng, false), b = random_system<double, 3, 3>(2, rng, true);

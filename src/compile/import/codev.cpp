@@ -16,14 +16,29 @@ namespace {
 
 const std::map<std::string, std::string>& refused_commands() {
   static const std::map<std::string, std::string> r = {
-      {"ADE", "a tilt about x"},          {"BDE", "a tilt about y"},          {"CDE", "a tilt about z"},
-      {"XDE", "a decentre along x"},      {"YDE", "a decentre along y"},      {"ZDE", "a decentre along z"},
-      {"DAR", "a decentre-and-return"},   {"BEN", "a bend (tilted mirror)"},  {"REV", "a reverse decentre"},
-      {"RET", "a return of coordinates"}, {"HOE", "a holographic element"},   {"DOE", "a diffractive element"},
-      {"GRT", "a grating"},               {"GRO", "a grating order"},         {"GRS", "a grating spacing"},
-      {"SPS", "a special surface type"},  {"XTO", "an x toroid"},           {"YTO", "a y toroid"},
-      {"NSS", "a non-sequential surface"}, {"GRN", "a gradient index"},      {"REC", "a rectangular aperture"},
-      {"ELL", "an elliptical aperture"},  {"DEC", "a decentre"},
+      {"ADE", "a tilt about x"},
+      {"BDE", "a tilt about y"},
+      {"CDE", "a tilt about z"},
+      {"XDE", "a decentre along x"},
+      {"YDE", "a decentre along y"},
+      {"ZDE", "a decentre along z"},
+      {"DAR", "a decentre-and-return"},
+      {"BEN", "a bend (tilted mirror)"},
+      {"REV", "a reverse decentre"},
+      {"RET", "a return of coordinates"},
+      {"HOE", "a holographic element"},
+      {"DOE", "a diffractive element"},
+      {"GRT", "a grating"},
+      {"GRO", "a grating order"},
+      {"GRS", "a grating spacing"},
+      {"SPS", "a special surface type"},
+      {"XTO", "an x toroid"},
+      {"YTO", "a y toroid"},
+      {"NSS", "a non-sequential surface"},
+      {"GRN", "a gradient index"},
+      {"REC", "a rectangular aperture"},
+      {"ELL", "an elliptical aperture"},
+      {"DEC", "a decentre"},
   };
   return r;
 }
@@ -151,8 +166,8 @@ ImportedLens import_codev(const std::string& bytes, const std::string& where) {
         DraftSurface& s = current();
         const std::size_t k = static_cast<std::size_t>(key[0] - 'A');
         if (k >= 8 && number(1) != 0.0)
-          throw Error(at, fmt::format("{} = {} is an r^{} term; polyopt's aspheres end at r^18 (H)", key, words[1],
-                                      2 * k + 4));
+          throw Error(
+              at, fmt::format("{} = {} is an r^{} term; polyopt's aspheres end at r^18 (H)", key, words[1], 2 * k + 4));
         if (s.aspheric.size() <= k) s.aspheric.resize(k + 1, 0.0);
         s.aspheric[k] = number(1);
       } else if (key == "CIR") {
@@ -190,7 +205,8 @@ ImportedLens import_codev(const std::string& bytes, const std::string& where) {
     s.radius *= unit;
     s.thickness *= unit;
     s.semi_diameter *= unit;
-    for (std::size_t k = 0; k < s.aspheric.size(); ++k) s.aspheric[k] *= std::pow(unit, -3.0 - 2.0 * static_cast<double>(k));
+    for (std::size_t k = 0; k < s.aspheric.size(); ++k)
+      s.aspheric[k] *= std::pow(unit, -3.0 - 2.0 * static_cast<double>(k));
     while (!s.aspheric.empty() && s.aspheric.back() == 0.0) s.aspheric.pop_back();
   }
   if (object_thickness >= 1e10) {
@@ -198,7 +214,8 @@ ImportedLens import_codev(const std::string& bytes, const std::string& where) {
   } else {
     d.object_at_infinity = false;
     d.object_distance_mm = object_thickness * unit;
-    if (!(d.object_distance_mm > 0)) throw Error(where, fmt::format("SO: the object distance must be > 0, got {}", object_thickness));
+    if (!(d.object_distance_mm > 0))
+      throw Error(where, fmt::format("SO: the object distance must be > 0, got {}", object_thickness));
   }
   if (!wavelengths.empty()) {
     // Code V's reference wavelength is REF (default: the first).
@@ -209,9 +226,12 @@ ImportedLens import_codev(const std::string& bytes, const std::string& where) {
   }
   if (entrance_pupil_diameter > 0) d.entrance_pupil_semi_diameter = entrance_pupil_diameter * unit / 2;
   auto largest = [](const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); };
-  if (largest(field_angles) > 0 && d.object_at_infinity) d.field_angle_deg = largest(field_angles);
-  else if (largest(image_heights) > 0) d.image_height_mm = largest(image_heights) * unit;
-  else if (largest(object_heights) > 0 && !d.object_at_infinity) d.object_height_mm = largest(object_heights) * unit;
+  if (largest(field_angles) > 0 && d.object_at_infinity)
+    d.field_angle_deg = largest(field_angles);
+  else if (largest(image_heights) > 0)
+    d.image_height_mm = largest(image_heights) * unit;
+  else if (largest(object_heights) > 0 && !d.object_at_infinity)
+    d.object_height_mm = largest(object_heights) * unit;
   // The last S record's thickness is the distance to the image (SI).
   if (!have_image) d.notes.push_back("the file has no image surface (SI): the image is after the last thickness");
   d.name = "";

@@ -107,8 +107,7 @@ double largest_semi_diameter(const DraftSurface& s) {
 
 }  // namespace
 
-std::string find_catalogue_glass(const std::string& name, const std::vector<std::string>& makers,
-                                 bool ignore_hyphens) {
+std::string find_catalogue_glass(const std::string& name, const std::vector<std::string>& makers, bool ignore_hyphens) {
   static const std::vector<std::string> names = OpticalMaterial::catalogue_names();
   const std::string key = glass_key(name, ignore_hyphens);
   if (key.empty()) return "";
@@ -188,12 +187,13 @@ ImportedLens finish_draft(LensDraft d) {
   }
   // The chief ray of the largest field, and the image height it reaches.
   double chief_x = 0, chief_u = 0, image_height = NAN;
-  const double magnification =
-      d.object_at_infinity ? 0.0 : paraxial(lens, d.wavelength_nm).y.magnification;
+  const double magnification = d.object_at_infinity ? 0.0 : paraxial(lens, d.wavelength_nm).y.magnification;
   if (d.object_at_infinity) {
     double slope = NAN;
-    if (d.field_angle_deg > 0) slope = std::tan(d.field_angle_deg * M_PI / 180.0);
-    else if (d.image_height_mm > 0 && std::isfinite(efl)) slope = d.image_height_mm / std::abs(efl);
+    if (d.field_angle_deg > 0)
+      slope = std::tan(d.field_angle_deg * M_PI / 180.0);
+    else if (d.image_height_mm > 0 && std::isfinite(efl))
+      slope = d.image_height_mm / std::abs(efl);
     if (slope > 0) {
       chief_u = slope;
       chief_x = -ep_position * slope;
@@ -240,8 +240,9 @@ ImportedLens finish_draft(LensDraft d) {
   // The sensor: the image circle of the largest field, with a 3:2 frame inscribed.
   if (!(image_height > 0)) {
     image_height = 0.05 * (std::isfinite(efl) ? std::abs(efl) : 100.0);
-    d.notes.push_back(fmt::format(
-        "the file gives no field; the sensor's half-diagonal is set to 5 % of the focal length, {:.4g} mm", image_height));
+    d.notes.push_back(
+        fmt::format("the file gives no field; the sensor's half-diagonal is set to 5 % of the focal length, {:.4g} mm",
+                    image_height));
   }
   const double sensor_w = 2 * image_height * 3 / std::sqrt(13.0), sensor_h = 2 * image_height * 2 / std::sqrt(13.0);
 
@@ -253,9 +254,12 @@ ImportedLens finish_draft(LensDraft d) {
     const bool air_before = d.marked_stop == 0 || lens.medium_before(static_cast<std::size_t>(d.marked_stop)).is_air();
     const bool air_after = lens.surfaces[static_cast<std::size_t>(d.marked_stop)].material.is_air();
     std::string why;
-    if (s.reflect) why = "a mirror";
-    else if (s.radius != 0.0 || s.conic != 0.0 || !s.aspheric.empty()) why = "curved";
-    else if (!air_before || !air_after) why = "in glass";
+    if (s.reflect)
+      why = "a mirror";
+    else if (s.radius != 0.0 || s.conic != 0.0 || !s.aspheric.empty())
+      why = "curved";
+    else if (!air_before || !air_after)
+      why = "in glass";
     if (why.empty()) {
       stop = d.marked_stop;
     } else {

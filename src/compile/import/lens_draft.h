@@ -16,33 +16,33 @@
 namespace polyopt {
 
 struct DraftSurface {
-  double radius = 0;           ///< mm, 0 = flat
-  double thickness = 0;        ///< mm to the next vertex
-  double semi_diameter = 0;    ///< mm; 0 = not given in the file
+  double radius = 0;         ///< mm, 0 = flat
+  double thickness = 0;      ///< mm to the next vertex
+  double semi_diameter = 0;  ///< mm; 0 = not given in the file
   double conic = 0;
   std::vector<double> aspheric;  ///< A4, A6, ...
   bool reflect = false;
   nlohmann::ordered_json material = "air";  ///< the medium after the surface, as in a prescription
-  std::string origin;          ///< "line 12 (SURF 3)", for the surface's comment
+  std::string origin;                       ///< "line 12 (SURF 3)", for the surface's comment
 };
 
 struct LensDraft {
-  std::string where;           ///< the file, for messages
-  std::string format;          ///< "Zemax .zmx", ...
+  std::string where;   ///< the file, for messages
+  std::string format;  ///< "Zemax .zmx", ...
   std::string name;
   std::vector<std::string> notes;
   double wavelength_nm = 550;
   bool object_at_infinity = true;
   double object_distance_mm = 0;
   std::vector<DraftSurface> surfaces;
-  int marked_stop = -1;                 ///< the file's stop, -1 = none marked
+  int marked_stop = -1;  ///< the file's stop, -1 = none marked
   double entrance_pupil_semi_diameter = NAN;
-  double f_number = NAN;                ///< used when no entrance pupil is given
-  double field_angle_deg = NAN;         ///< the largest field: an angle (object at infinity),
-  double image_height_mm = NAN;         ///< or an image height,
-  double object_height_mm = NAN;        ///< or an object height
-  bool image_distance_given = true;     ///< false: put the image plane at the paraxial focus
-  std::set<std::string> skipped;        ///< records skipped as having no optical meaning here
+  double f_number = NAN;             ///< used when no entrance pupil is given
+  double field_angle_deg = NAN;      ///< the largest field: an angle (object at infinity),
+  double image_height_mm = NAN;      ///< or an image height,
+  double object_height_mm = NAN;     ///< or an object height
+  bool image_distance_given = true;  ///< false: put the image plane at the paraxial focus
+  std::set<std::string> skipped;     ///< records skipped as having no optical meaning here
 };
 
 /// Completes the draft and writes the prescription. Throws Error(where, ...) when the draft
@@ -52,8 +52,7 @@ ImportedLens finish_draft(LensDraft draft);
 /// A catalogue glass for a name read from a file: `makers` first (in order), then polyopt's
 /// built-in catalogue; `ignore_hyphens` matches Code V's "NBK7" to "N-BK7". Returns the
 /// qualified name ("SCHOTT:N-BK7"), or "" when there is none.
-std::string find_catalogue_glass(const std::string& name, const std::vector<std::string>& makers,
-                                 bool ignore_hyphens);
+std::string find_catalogue_glass(const std::string& name, const std::vector<std::string>& makers, bool ignore_hyphens);
 
 /// The glasses nearest to `name`, as " (did you mean ...?)", or "".
 std::string glass_suggestion(const std::string& name);

@@ -37,7 +37,8 @@ LensFormat lens_format_of(const std::string& path, const std::string& format, co
     if (format == "zmx") return LensFormat::zemax;
     if (format == "seq") return LensFormat::codev;
     if (format == "pbrt" || format == "dat") return LensFormat::pbrt;
-    throw Error("--format", "unknown format '" + format + "': one of json, zmx, seq, pbrt" + did_you_mean(format, names));
+    throw Error("--format",
+                "unknown format '" + format + "': one of json, zmx, seq, pbrt" + did_you_mean(format, names));
   }
   const std::string ext = extension_of(path);
   if (ext == ".json") return LensFormat::json;

@@ -34,5 +34,4 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where);
 ImportedLens import_codev(const std::string& bytes, const std::string& where);
 ImportedLens import_pbrt(const std::string& bytes, const std::string& where);
 
-
 }  // namespace polyopt

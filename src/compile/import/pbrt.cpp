@@ -56,8 +56,9 @@ ImportedLens import_pbrt(const std::string& bytes, const std::string& where) {
     s.thickness = v[1];
     s.semi_diameter = v[3] / 2;
     if (v[2] == 0.0) {
-      if (d.marked_stop >= 0) throw Error(at, fmt::format("a second stop (index 0); the first is on line {}",
-                                                          d.surfaces[static_cast<std::size_t>(d.marked_stop)].origin.substr(5)));
+      if (d.marked_stop >= 0)
+        throw Error(at, fmt::format("a second stop (index 0); the first is on line {}",
+                                    d.surfaces[static_cast<std::size_t>(d.marked_stop)].origin.substr(5)));
       d.marked_stop = static_cast<int>(d.surfaces.size());
       s.material = "air";
     } else if (v[2] == 1.0) {

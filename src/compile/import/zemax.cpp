@@ -157,8 +157,10 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
     } else if (key == "DISZ") {
       Raw& r = current();
       const double v = number(1);
-      if (std::isinf(v)) r.object_infinite = true;
-      else r.s.thickness = v;
+      if (std::isinf(v))
+        r.object_infinite = true;
+      else
+        r.s.thickness = v;
     } else if (key == "CONI") {
       current().s.conic = number(1);
     } else if (key == "PARM") {
@@ -169,7 +171,8 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
       r.parm[static_cast<std::size_t>(k - 1)] = number(2);
       if (k == 1 && r.parm[0] != 0.0)
         throw Error(at, fmt::format("PARM 1 = {} is an r^2 term of an even asphere, which polyopt's aspheres "
-                                    "(from r^4) do not have", r.parm[0]));
+                                    "(from r^4) do not have",
+                                    r.parm[0]));
     } else if (key == "GLAS") {
       Raw& r = current();
       r.glass.assign(words.begin() + 1, words.end());
@@ -180,7 +183,8 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
       Raw& r = current();
       if (key == "CLAP" && number(1) > 0)
         throw Error(at, fmt::format("CLAP with an inner radius of {} is an annular aperture (a central "
-                                    "obscuration), which polyopt cannot import yet", words[1]));
+                                    "obscuration), which polyopt cannot import yet",
+                                    words[1]));
       r.clear_radius = number(2);
     } else if (key == "STOP") {
       current().stop = true;
@@ -252,16 +256,21 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
   if (raw.front().stop) throw Error(where + ": " + raw.front().s.origin, "the object surface cannot be the stop");
 
   // Wavelength, pupil and field.
-  if (const auto w = wavelengths_um.find(primary_wavelength); w != wavelengths_um.end()) d.wavelength_nm = std::round(w->second * 1e9) / 1e6;  // um -> nm, without the binary residue of 0.5875618 * 1000
+  if (const auto w = wavelengths_um.find(primary_wavelength); w != wavelengths_um.end())
+    d.wavelength_nm = std::round(w->second * 1e9) / 1e6;  // um -> nm, without the binary residue of 0.5875618 * 1000
   if (entrance_pupil_diameter > 0) d.entrance_pupil_semi_diameter = entrance_pupil_diameter * unit / 2;
   double field = 0;
   for (std::size_t k = 0; k < std::max(field_x.size(), field_y.size()); ++k)
     field = std::max(field, std::hypot(k < field_x.size() ? field_x[k] : 0.0, k < field_y.size() ? field_y[k] : 0.0));
   if (field > 0) {
-    if (field_type == 0 && d.object_at_infinity) d.field_angle_deg = field;
-    else if (field_type == 1 && !d.object_at_infinity) d.object_height_mm = field * unit;
-    else if (field_type == 2 || field_type == 3) d.image_height_mm = field * unit;
-    else d.notes.push_back(fmt::format("field type {} (FTYP) is not imported; the sensor is estimated", field_type));
+    if (field_type == 0 && d.object_at_infinity)
+      d.field_angle_deg = field;
+    else if (field_type == 1 && !d.object_at_infinity)
+      d.object_height_mm = field * unit;
+    else if (field_type == 2 || field_type == 3)
+      d.image_height_mm = field * unit;
+    else
+      d.notes.push_back(fmt::format("field type {} (FTYP) is not imported; the sensor is estimated", field_type));
   }
   return finish_draft(std::move(d));
 }

@@ -47,8 +47,9 @@ TEST_CASE("seq: curvature mode (the default) and radius mode (RDM) give the same
   CHECK(c.surfaces[2].radius == Approx(-25.8));
   CHECK(c.surfaces[2].thickness == 95);
   CHECK(c.wavelength_nm == 587.56);
-  const Lens r = imported("RDM Y\nTIT 'meniscus'\nDIM M\nWL 587.56\nEPD 10\nYAN 0 10\nSO 0 1e11\nS 0 5\nSTO\nCIR 5\n"
-                          "S -50 3 NBK7_SCHOTT\nCIR 12\nS -25.8 95\nCIR 12\nSI 0 0\n");
+  const Lens r = imported(
+      "RDM Y\nTIT 'meniscus'\nDIM M\nWL 587.56\nEPD 10\nYAN 0 10\nSO 0 1e11\nS 0 5\nSTO\nCIR 5\n"
+      "S -50 3 NBK7_SCHOTT\nCIR 12\nS -25.8 95\nCIR 12\nSI 0 0\n");
   CHECK(efl(r) == Approx(efl(c)).epsilon(1e-6));
   // Thick lens in air: power = p1 + p2 - (t / n) p1 p2, p1 = (n - 1) / R1, p2 = (1 - n) / R2.
   const double n = c.surfaces[1].material.get_index(587.56);

@@ -55,7 +55,9 @@ TEST_CASE("pbrt: malformed rows are refused with the line", "[import]") {
   CHECK(error_of("0 5 0 12\n61.7 six 1.5 25\n") == "t.dat:2: thickness 'six' is not a number");
   CHECK(error_of("0 5 0 12\n61.7 6 1.5 -25\n") == "t.dat:2: the aperture diameter must be > 0, got -25 mm");
   CHECK(error_of("0 5 0 12\n61.7 6 0.5 25\n") == "t.dat:2: the index must be 0 (the stop) or between 1 and 5, got 0.5");
-  CHECK(error_of("0 5 0 12\n61.7 6 0 25\n") == "t.dat:2: index 0 marks the stop, which is flat, but the radius is 61.7 mm");
-  CHECK(error_of("0 5 0 12\n0 5 0 12\n50 5 1.5 25\n-50 0 1 25\n") == "t.dat:2: a second stop (index 0); the first is on line 1");
+  CHECK(error_of("0 5 0 12\n61.7 6 0 25\n") ==
+        "t.dat:2: index 0 marks the stop, which is flat, but the radius is 61.7 mm");
+  CHECK(error_of("0 5 0 12\n0 5 0 12\n50 5 1.5 25\n-50 0 1 25\n") ==
+        "t.dat:2: a second stop (index 0); the first is on line 1");
   CHECK(error_of("# only comments\n") == "t.dat: no lens rows (radius, thickness, index, aperture diameter)");
 }

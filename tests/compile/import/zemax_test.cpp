@@ -20,14 +20,18 @@ using namespace polyopt;
 /// A plano-convex N-BK7 singlet behind a flat stop, in the file's UNIT (values in mm / scale).
 std::string singlet_zmx(const std::string& unit = "MM", double scale = 1.0, const std::string& extra_surface = "") {
   auto v = [scale](double mm) { return std::to_string(mm / scale); };
-  return "VERS 140730 195 26155\nMODE SEQ\nNAME Test singlet\nUNIT " + unit +
-         " X W X CM MR CPMM\nENPD " + v(12.5) + "\nGCAT SCHOTT OHARA\nFTYP 0 0 1 1 0 0 0\nYFLN 0 5 0\n"
+  return "VERS 140730 195 26155\nMODE SEQ\nNAME Test singlet\nUNIT " + unit + " X W X CM MR CPMM\nENPD " + v(12.5) +
+         "\nGCAT SCHOTT OHARA\nFTYP 0 0 1 1 0 0 0\nYFLN 0 5 0\n"
          "WAVM 1 0.5875618 1\nPWAV 1\n"
          "SURF 0\n  TYPE STANDARD\n  CURV 0.0 0 0 0 0 \"\"\n  DISZ INFINITY\n"
-         "SURF 1\n  STOP\n  TYPE STANDARD\n  CURV 0.0\n  DISZ " + v(5) + "\n  DIAM " + v(6.25) + " 1 0 0 1 \"\"\n"
-         "SURF 2\n  TYPE STANDARD\n  CURV " + std::to_string(scale / 25.75) + "\n  DISZ " + v(5.34) +
-         "\n  GLAS N-BK7 0 0 1.5168 64.17\n  DIAM " + v(12.7) + " 1 0 0 1 \"\"\n" + extra_surface +
-         "SURF 3\n  TYPE STANDARD\n  CURV 0.0\n  DISZ " + v(46.3) + "\n  DIAM " + v(12.7) + "\n"
+         "SURF 1\n  STOP\n  TYPE STANDARD\n  CURV 0.0\n  DISZ " +
+         v(5) + "\n  DIAM " + v(6.25) +
+         " 1 0 0 1 \"\"\n"
+         "SURF 2\n  TYPE STANDARD\n  CURV " +
+         std::to_string(scale / 25.75) + "\n  DISZ " + v(5.34) + "\n  GLAS N-BK7 0 0 1.5168 64.17\n  DIAM " + v(12.7) +
+         " 1 0 0 1 \"\"\n" + extra_surface + "SURF 3\n  TYPE STANDARD\n  CURV 0.0\n  DISZ " + v(46.3) + "\n  DIAM " +
+         v(12.7) +
+         "\n"
          "SURF 4\n  TYPE STANDARD\n  CURV 0.0\n  DISZ 0\n";
 }
 
@@ -98,8 +102,12 @@ TEST_CASE("zmx: the three encodings give the same lens", "[import]") {
   CHECK(import_zemax(utf16le(ascii), "t.zmx").prescription == reference);
   // ISO-8859-1: the name's diameter sign is one byte, 0xD8, read as U+00D8.
   std::string latin = ascii;
-  latin.replace(latin.find("Test singlet"), 12, "Test \xD8" "25");
-  CHECK(import_zemax(latin, "t.zmx").prescription["name"] == "Test \xC3\x98" "25");
+  latin.replace(latin.find("Test singlet"), 12,
+                "Test \xD8"
+                "25");
+  CHECK(import_zemax(latin, "t.zmx").prescription["name"] ==
+        "Test \xC3\x98"
+        "25");
   CHECK(import_zemax(utf16le(ascii), "t.zmx").prescription["surfaces"] == reference["surfaces"]);
 }
 
@@ -128,7 +136,8 @@ TEST_CASE("zmx: even aspheres, conics, mirrors, model glasses and finite objects
   // A concave mirror behind the stop: the thickness after it is negative, the medium stays air.
   const std::string mirror =
       "VERS 1\nMODE SEQ\nUNIT MM\nENPD 20\nSURF 0\n  DISZ INFINITY\nSURF 1\n  STOP\n  CURV 0\n  DISZ 100\n  DIAM 10\n"
-      "SURF 2\n  CURV -0.005\n  DISZ -100\n  GLAS MIRROR 0 0 1.5 40\n  CONI -1\n  DIAM 12\nSURF 3\n  CURV 0\n  DISZ 0\n";
+      "SURF 2\n  CURV -0.005\n  DISZ -100\n  GLAS MIRROR 0 0 1.5 40\n  CONI -1\n  DIAM 12\nSURF 3\n  CURV 0\n  DISZ "
+      "0\n";
   const Lens m = imported(mirror);
   CHECK(m.surfaces[1].reflect);
   CHECK(m.surfaces[1].material.is_air());
@@ -195,14 +204,16 @@ TEST_CASE("zmx: the real files import, with the focal lengths they state", "[imp
   };
   // US 583,336 ex. 2: the file's EFLY operand targets 49.4 mm; optiland's f/1.5 asphere: ENPD 15
   // at f/1.5 (its DBDT record: 22.5 mm); Thorlabs AL1815: f = 15 mm (its NAME).
-  for (const Case& c : {Case{"zemax/US00583336-2-scaled.zmx", 49.4, 0.002}, Case{"zemax/optiland-lens2.zmx", 22.5, 0.001},
-                        Case{"zemax/optiland-lens_thorlabs_iso_8859_1.zmx", 15.0, 0.001}}) {
+  for (const Case& c :
+       {Case{"zemax/US00583336-2-scaled.zmx", 49.4, 0.002}, Case{"zemax/optiland-lens2.zmx", 22.5, 0.001},
+        Case{"zemax/optiland-lens_thorlabs_iso_8859_1.zmx", 15.0, 0.001}}) {
     INFO(c.file);
     const Lens lens = load_lens(shared_file(c.file));
     CHECK(efl(lens) == Approx(c.efl_mm).epsilon(c.tolerance));
   }
   const Lens thorlabs = load_lens(shared_file("zemax/optiland-lens_thorlabs_iso_8859_1.zmx"));
-  CHECK(thorlabs.name.find("\xC3\x98" "18 mm") != std::string::npos);  // ISO-8859-1 decoded
+  CHECK(thorlabs.name.find("\xC3\x98"
+                           "18 mm") != std::string::npos);  // ISO-8859-1 decoded
   CHECK(thorlabs.surfaces[0].aspheric.size() == 7);
   CHECK(thorlabs.wavelength_nm == 780);
   const Lens two_mirror = load_lens(shared_file("zemax/HoO-V2C18Ex03.zmx"));
