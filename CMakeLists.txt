@@ -3,7 +3,6 @@ project(polyopt VERSION 0.1.0 LANGUAGES C CXX)
 
 option(POLYOPT_BUILD_TESTS "Build the Catch2 test binary" ${PROJECT_IS_TOP_LEVEL})
 option(POLYOPT_BUILD_CLI "Build the polyopt executable" ${PROJECT_IS_TOP_LEVEL})
-option(POLYOPT_WITH_OPENCL "Build the OpenCL host (src/device)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
