@@ -91,7 +91,7 @@ add_library(polyopt STATIC
   ${blob_header_cpp}
 )
 add_library(polyopt::polyopt ALIAS polyopt)
-target_include_directories(polyopt PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src")
+target_include_directories(polyopt PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src" "${CMAKE_CURRENT_SOURCE_DIR}/kernels")
 target_compile_features(polyopt PUBLIC cxx_std_17)
 target_compile_definitions(polyopt PUBLIC CL_TARGET_OPENCL_VERSION=120)
 target_link_libraries(polyopt PUBLIC fmt::fmt nlohmann_json::nlohmann_json OpenCL::OpenCL ${CMAKE_DL_LIBS}
@@ -175,6 +175,7 @@ if(POLYOPT_BUILD_TESTS)
   # The renderer's C header must stay strict C99.
   add_library(polyopt_blob_c99 OBJECT tests/emit/blob_header_c99.c)
   set_target_properties(polyopt_blob_c99 PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+  target_include_directories(polyopt_blob_c99 PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/kernels")
   target_compile_options(polyopt_blob_c99 PRIVATE -Wall -Wextra -pedantic -Werror)
   add_dependencies(polyopt_tests polyopt_blob_c99)
   # One CTest entry per tag group, so slow or device tests can be filtered with ctest -R / -E.

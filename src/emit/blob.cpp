@@ -20,7 +20,7 @@
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wunused-function"
 #endif
-#include "../../kernels/polyopt_blob.h"
+#include "polyopt_blob.h"
 #if defined(__GNUC__)
 #pragma GCC diagnostic pop
 #endif

@@ -3,7 +3,7 @@
  * library with -std=c99 -pedantic -Werror; nothing calls it (the behaviour is tested from C++ in
  * tests/emit/blob_test.cpp). */
 #define POLYOPT_BLOB_IMPLEMENTATION
-#include "../../kernels/polyopt_blob.h"
+#include "polyopt_blob.h"
 
 /* A use of every entry point, so that the compiler checks the calls too. */
 int polyopt_blob_c99_check(const void* data, size_t size);

@@ -19,7 +19,7 @@
 // The renderers' reader, compiled into this test (static, so it cannot clash with the library's).
 #define POLYOPT_BLOB_IMPLEMENTATION
 #define POLYOPT_BLOB_STATIC
-#include "../../kernels/polyopt_blob.h"
+#include "polyopt_blob.h"
 
 namespace polyopt {
 namespace {
