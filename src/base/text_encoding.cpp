@@ -1,5 +1,7 @@
 #include "base/text_encoding.h"
 
+#include <cctype>
+
 namespace polyopt {
 namespace {
 
@@ -59,6 +61,21 @@ std::string decode_text(const std::string& bytes) {
   if (valid_utf8(rest)) return rest;
   for (const char ch : rest) append_utf8(out, static_cast<unsigned char>(ch));  // ISO-8859-1
   return out;
+}
+
+std::vector<std::string> split_words(const std::string& line) {
+  std::vector<std::string> words;
+  std::string word;
+  for (const char ch : line) {
+    if (std::isspace(static_cast<unsigned char>(ch))) {
+      if (!word.empty()) words.push_back(word);
+      word.clear();
+    } else {
+      word += ch;
+    }
+  }
+  if (!word.empty()) words.push_back(word);
+  return words;
 }
 
 }  // namespace polyopt

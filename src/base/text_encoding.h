@@ -2,6 +2,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace polyopt {
 
@@ -9,5 +10,8 @@ namespace polyopt {
 /// mark) are decoded as such, anything else that is not valid UTF-8 is read as ISO-8859-1 (the
 /// three encodings Zemax lens files and AGF glass catalogues come in).
 std::string decode_text(const std::string& bytes);
+
+/// The words of a line: its runs of characters other than white space.
+std::vector<std::string> split_words(const std::string& line);
 
 }  // namespace polyopt

@@ -16,21 +16,6 @@
 namespace polyopt {
 namespace {
 
-std::vector<std::string> words_of(const std::string& line) {
-  std::vector<std::string> words;
-  std::string word;
-  for (const char ch : line) {
-    if (std::isspace(static_cast<unsigned char>(ch))) {
-      if (!word.empty()) words.push_back(word);
-      word.clear();
-    } else {
-      word += ch;
-    }
-  }
-  if (!word.empty()) words.push_back(word);
-  return words;
-}
-
 /// n^2 = c0 + sum a_i L^e_i as power_series coefficients.
 std::vector<double> power_terms(const std::vector<double>& cd, const std::vector<int>& exponents) {
   std::vector<double> c = {cd[0]};
@@ -121,7 +106,7 @@ std::vector<OpticalMaterial> parse_agf(const std::string& bytes, const std::stri
     const std::string line = text.substr(start, end - start);
     start = end + 1;
     ++line_number;
-    const auto w = words_of(line);
+    const auto w = split_words(line);
     if (w.empty()) continue;
     const std::string at = fmt::format("{}:{}", where, line_number);
     auto number = [&](std::size_t k) -> double {

@@ -13,21 +13,6 @@
 
 namespace polyopt {
 
-std::vector<std::string> split_words(const std::string& line) {
-  std::vector<std::string> words;
-  std::string word;
-  for (const char ch : line) {
-    if (std::isspace(static_cast<unsigned char>(ch))) {
-      if (!word.empty()) words.push_back(word);
-      word.clear();
-    } else {
-      word += ch;
-    }
-  }
-  if (!word.empty()) words.push_back(word);
-  return words;
-}
-
 bool parse_number(const std::string& word, double& value) {
   if (word.empty()) return false;
   char* end = nullptr;

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "base/text_encoding.h"  // split_words
 #include "compile/import/lens_import.h"
 
 namespace polyopt {
@@ -57,8 +58,6 @@ std::string find_catalogue_glass(const std::string& name, const std::vector<std:
 /// The glasses nearest to `name`, as " (did you mean ...?)", or "".
 std::string glass_suggestion(const std::string& name);
 
-/// Splits a line into blank-separated words.
-std::vector<std::string> split_words(const std::string& line);
 /// Parses a whole word as a finite number; false when it is not one.
 bool parse_number(const std::string& word, double& value);
 std::string upper(std::string s);
