@@ -129,6 +129,10 @@ if(POLYOPT_BUILD_TESTS)
     tests/base/suggest_test.cpp
     tests/base/text_encoding_test.cpp
     tests/poly/trunc_poly_test.cpp
+    tests/poly/poly_term_test.cpp
+    tests/poly/monomial_index_test.cpp
+    tests/poly/composition_test.cpp
+    tests/poly/format_test.cpp
     tests/poly/series_test.cpp
     tests/optics/material_test.cpp
     tests/optics/agf_catalog_test.cpp

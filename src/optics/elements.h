@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "optics/surface.h"
-#include "poly/trunc_poly.h"
+#include "poly/composition.h"
 
 namespace polyopt {
 

@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "optics/surface.h"
-#include "poly/trunc_poly.h"
+#include "poly/trunc_poly_system.h"
 
 namespace polyopt {
 

@@ -8,7 +8,7 @@
 #include <ostream>
 #include <sstream>
 
-#include "poly/trunc_poly.h"
+#include "poly/trunc_poly_system.h"
 
 namespace polyopt {
 

@@ -1,10 +1,13 @@
-// Truncated multivariate polynomials (the supplement's PolyTerm, TruncPoly, TruncPolySystem).
+// Truncated multivariate polynomials (the supplement's TruncPoly).
 //
 // A TruncPoly<Scalar, N> holds every coefficient of degree <= its truncation degree, densely, in
 // the graded order of MonomialIndex. Every operation truncates at the working degree: the lower
 // of its operands' degrees, since nothing is known above it. Constants made from scalars (and
 // default-constructed polynomials) have no degree of their own (degree() == -1) and take their
 // partner's. See docs/poly-engine.md for the representation and its costs.
+//
+// Terms are in poly_term.h, systems of polynomials in trunc_poly_system.h, and composition (one
+// system substituted into another) in composition.h.
 #pragma once
 
 #include <algorithm>
@@ -16,56 +19,9 @@
 #include <vector>
 
 #include "poly/monomial_index.h"
+#include "poly/poly_term.h"
 
 namespace polyopt {
-
-/// A monomial: a coefficient and one non-negative exponent per variable.
-template <class Scalar, int N>
-struct PolyTerm {
-  Scalar coefficient = 0;
-  std::array<int, N> exponents{};
-
-  PolyTerm() = default;
-  PolyTerm(Scalar c, std::array<int, N> e) : coefficient(c), exponents(e) {}
-  int degree() const {
-    int d = 0;
-    for (int e : exponents) d += e;
-    return d;
-  }
-  /// The term x_var with coefficient c.
-  static PolyTerm variable(int var, Scalar c = 1) {
-    PolyTerm t;
-    t.coefficient = c;
-    t.exponents[var] = 1;
-    return t;
-  }
-  Scalar evaluate(const Scalar* x) const {
-    Scalar v = coefficient;
-    for (int i = 0; i < N; ++i)
-      for (int k = 0; k < exponents[i]; ++k) v *= x[i];
-    return v;
-  }
-};
-
-template <class Scalar, int N>
-PolyTerm<Scalar, N> operator*(const PolyTerm<Scalar, N>& a, const PolyTerm<Scalar, N>& b) {
-  PolyTerm<Scalar, N> t;
-  t.coefficient = a.coefficient * b.coefficient;
-  for (int i = 0; i < N; ++i) t.exponents[i] = a.exponents[i] + b.exponents[i];
-  return t;
-}
-template <class Scalar, int N>
-PolyTerm<Scalar, N> operator*(const PolyTerm<Scalar, N>& a, Scalar s) {
-  return {a.coefficient * s, a.exponents};
-}
-template <class Scalar, int N>
-PolyTerm<Scalar, N> operator*(Scalar s, const PolyTerm<Scalar, N>& a) {
-  return {a.coefficient * s, a.exponents};
-}
-template <class Scalar, int N>
-PolyTerm<Scalar, N> operator-(const PolyTerm<Scalar, N>& a) {
-  return {-a.coefficient, a.exponents};
-}
 
 template <class Scalar, int N>
 class TruncPoly {
@@ -395,206 +351,6 @@ TruncPoly<S, N> pow(const TruncPoly<S, N>& p, int exponent) {
   return result.degree() < 0 && p.degree() >= 0 ? result.with_degree(p.degree()) : result;
 }
 
-// --- Systems ---------------------------------------------------------------------------------
-
-/// NumOut truncated polynomials in NumIn variables: a map from R^NumIn to R^NumOut.
-template <class Scalar, int NumIn, int NumOut>
-class TruncPolySystem {
- public:
-  using Poly = TruncPoly<Scalar, NumIn>;
-  using scalar_type = Scalar;
-  static constexpr int num_in = NumIn;
-  static constexpr int num_out = NumOut;
-
-  TruncPolySystem() = default;
-  explicit TruncPolySystem(int degree) {
-    for (auto& p : equations_) p = Poly::zero(degree);
-  }
-  /// The identity map (NumOut <= NumIn: output i = x_i), truncated at `degree`.
-  static TruncPolySystem identity(int degree) {
-    static_assert(NumOut <= NumIn, "identity needs as many inputs as outputs");
-    TruncPolySystem s;
-    for (int i = 0; i < NumOut; ++i) s.equations_[i] = Poly::variable(i, degree);
-    return s;
-  }
-
-  Poly& operator[](int i) { return equations_[i]; }
-  const Poly& operator[](int i) const { return equations_[i]; }
-  /// The lowest truncation degree among the equations.
-  int degree() const {
-    int d = -1;
-    for (const auto& p : equations_)
-      if (p.degree() >= 0) d = d < 0 ? p.degree() : std::min(d, p.degree());
-    return d;
-  }
-  TruncPolySystem truncated(int degree) const {
-    TruncPolySystem s;
-    for (int i = 0; i < NumOut; ++i) s.equations_[i] = equations_[i].truncated(degree);
-    return s;
-  }
-  std::size_t num_terms() const {
-    std::size_t n = 0;
-    for (const auto& p : equations_) n += p.num_terms();
-    return n;
-  }
-
-  /// out[i] = equation i at `in`; every monomial is computed once and shared by all equations.
-  void evaluate(const Scalar* in, Scalar* out) const { evaluate_as<Scalar>(in, out); }
-  /// The same with the monomials and sums in double.
-  template <class In, class Out>
-  void evaluate_double(const In* in, Out* out) const {
-    double xd[NumIn], yd[NumOut];
-    for (int v = 0; v < NumIn; ++v) xd[v] = static_cast<double>(in[v]);
-    evaluate_as<double>(xd, yd);
-    for (int k = 0; k < NumOut; ++k) out[k] = static_cast<Out>(yd[k]);
-  }
-  template <class Acc>
-  void evaluate_as(const Acc* x, Acc* out) const {
-    std::size_t n = 0;
-    for (const auto& p : equations_) n = std::max(n, p.size());
-    const auto& idx = MonomialIndex::get(NumIn, std::max(0, static_cast<int>(max_degree())));
-    thread_local std::vector<Acc> monomial;
-    monomial.resize(n);
-    monomial[0] = Acc(1);
-    for (std::size_t i = 1; i < n; ++i) monomial[i] = monomial[idx.parent(i)] * x[idx.parent_var(i)];
-    for (int k = 0; k < NumOut; ++k) {
-      const Poly& p = equations_[k];
-      Acc sum = Acc(0);
-      for (std::size_t i = 0; i < p.size(); ++i) sum += static_cast<Acc>(p[i]) * monomial[i];
-      out[k] = sum;
-    }
-  }
-  /// Jacobian at `x`: J[i][j] = d out_i / d x_j.
-  std::array<std::array<Scalar, NumIn>, NumOut> jacobian(const Scalar* x) const {
-    std::array<std::array<Scalar, NumIn>, NumOut> J{};
-    for (int i = 0; i < NumOut; ++i)
-      for (int j = 0; j < NumIn; ++j) J[i][j] = equations_[i].derivative(j).evaluate(x);
-    return J;
-  }
-
-  template <class To>
-  TruncPolySystem<To, NumIn, NumOut> cast() const {
-    TruncPolySystem<To, NumIn, NumOut> s;
-    for (int i = 0; i < NumOut; ++i) s[i] = equations_[i].template cast<To>();
-    return s;
-  }
-
-  TruncPolySystem& operator+=(const TruncPolySystem& b) {
-    for (int i = 0; i < NumOut; ++i) equations_[i] += b.equations_[i];
-    return *this;
-  }
-  TruncPolySystem& operator-=(const TruncPolySystem& b) {
-    for (int i = 0; i < NumOut; ++i) equations_[i] -= b.equations_[i];
-    return *this;
-  }
-  TruncPolySystem& operator*=(Scalar s) {
-    for (auto& p : equations_) p *= s;
-    return *this;
-  }
-  bool operator==(const TruncPolySystem& b) const { return equations_ == b.equations_; }
-
- private:
-  int max_degree() const {
-    int d = 0;
-    for (const auto& p : equations_) d = std::max(d, p.degree());
-    return d;
-  }
-  std::array<Poly, NumOut> equations_;
-};
-
-template <class S, int I, int O>
-TruncPolySystem<S, I, O> operator+(TruncPolySystem<S, I, O> a, const TruncPolySystem<S, I, O>& b) {
-  return a += b;
-}
-template <class S, int I, int O>
-TruncPolySystem<S, I, O> operator-(TruncPolySystem<S, I, O> a, const TruncPolySystem<S, I, O>& b) {
-  return a -= b;
-}
-template <class S, int I, int O>
-TruncPolySystem<S, I, O> operator*(TruncPolySystem<S, I, O> a, S s) {
-  return a *= s;
-}
-template <class S, int I, int O>
-TruncPolySystem<S, I, O> operator*(S s, TruncPolySystem<S, I, O> a) {
-  return a *= s;
-}
-
-/// Substitutes the equations of `inner` (polynomials in NumIn variables) for the variables of
-/// `p` (a polynomial in M variables): p(inner_0, ..., inner_{M-1}), truncated at the working
-/// degree. Exact as a Taylor expansion when the inner equations have no constant terms.
-template <class S, int NumIn, int M, class InnerPoly>
-TruncPoly<S, NumIn> substitute(const TruncPoly<S, M>& p, const InnerPoly* inner) {
-  using Poly = TruncPoly<S, NumIn>;
-  int degree = std::max(p.degree(), 0);
-  for (int v = 0; v < M; ++v)
-    if (inner[v].degree() >= 0) degree = std::min(degree, inner[v].degree());
-  if (p.degree() < 0) degree = inner[0].degree() >= 0 ? inner[0].degree() : 0;
-  const auto& idx = MonomialIndex::get(M, std::max(p.degree(), 0));
-  // Depth-first over the monomial tree (each monomial = its parent times one variable), keeping
-  // only the current path of powers: every product is computed once, memory stays O(degree).
-  // A subtree is visited only if some monomial in it has a non-zero coefficient.
-  const std::size_t n = p.size();
-  std::vector<char> needed(n, 0);
-  for (std::size_t i = n; i-- > 0;) {
-    if (p[i] != S(0)) needed[i] = 1;
-    if (needed[i] && i > 0) needed[idx.parent(i)] = 1;
-  }
-  Poly result = Poly::constant(p[0], degree);
-  if (n == 1) return result;
-  std::array<Poly, M> factors;
-  for (int v = 0; v < M; ++v) factors[v] = inner[v].truncated(degree);
-  std::vector<Poly> stack(static_cast<std::size_t>(idx.degree()) + 1);
-  stack[0] = Poly::constant(S(1), degree);
-  int e[kMaxVars] = {};
-  // Iterative DFS: visit(m, depth) tries children m * x_v for v >= last variable of m.
-  struct Frame {
-    int last_var;
-    int next_var;
-  };
-  std::vector<Frame> frames;
-  frames.push_back({0, 0});
-  while (!frames.empty()) {
-    Frame& f = frames.back();
-    const int depth = static_cast<int>(frames.size()) - 1;
-    if (f.next_var >= M || depth >= idx.degree()) {
-      if (depth > 0) e[f.last_var] -= 1;
-      frames.pop_back();
-      continue;
-    }
-    const int v = f.next_var++;
-    e[v] += 1;
-    const std::size_t child = idx.index_of(e);
-    if (!needed[child]) {
-      e[v] -= 1;
-      continue;
-    }
-    Poly& power = stack[depth + 1];
-    power = stack[depth] * factors[v];
-    if (p[child] != S(0)) {
-      Poly term = power;
-      term *= p[child];
-      result += term;
-    }
-    frames.push_back({v, v});
-  }
-  return result;
-}
-
-/// Composition, read left to right: (a >> b)(x) = b(a(x)), "apply a, then b".
-template <class S, int I, int M, int O>
-TruncPolySystem<S, I, O> operator>>(const TruncPolySystem<S, I, M>& a, const TruncPolySystem<S, M, O>& b) {
-  TruncPolySystem<S, I, O> r;
-  const TruncPoly<S, I>* inner = &a[0];
-  for (int k = 0; k < O; ++k) r[k] = substitute<S, I, M>(b[k], inner);
-  return r;
-}
-
-/// Composition with a scalar function of the ray (a modulation polynomial).
-template <class S, int I, int M>
-TruncPoly<S, I> operator>>(const TruncPolySystem<S, I, M>& a, const TruncPoly<S, M>& b) {
-  return substitute<S, I, M>(b, &a[0]);
-}
-
 // --- Data export: the supplement's flat, contiguous layout -----------------------------------
 
 /// The non-zero terms of `p`, coefficients in one array and exponents (N per term) in another.
@@ -610,33 +366,15 @@ void export_terms(const TruncPoly<S, N>& p, std::vector<C>& coefficients, std::v
 
 // --- Predefined types, as the supplement names them ------------------------------------------
 
-#define POLYOPT_TYPES_N(n)                \
-  using Term##n##f = PolyTerm<float, n>;  \
-  using Term##n##d = PolyTerm<double, n>; \
+#define POLYOPT_POLY_TYPES_N(n)           \
   using Poly##n##f = TruncPoly<float, n>; \
   using Poly##n##d = TruncPoly<double, n>;
-POLYOPT_TYPES_N(1)
-POLYOPT_TYPES_N(2)
-POLYOPT_TYPES_N(3)
-POLYOPT_TYPES_N(4)
-POLYOPT_TYPES_N(5)
-POLYOPT_TYPES_N(6)
-#undef POLYOPT_TYPES_N
-
-#define POLYOPT_SYSTEM(i, o)                            \
-  using System##i##o##f = TruncPolySystem<float, i, o>; \
-  using System##i##o##d = TruncPolySystem<double, i, o>;
-POLYOPT_SYSTEM(1, 1)
-POLYOPT_SYSTEM(2, 2)
-POLYOPT_SYSTEM(3, 3)
-POLYOPT_SYSTEM(4, 1)
-POLYOPT_SYSTEM(4, 2)
-POLYOPT_SYSTEM(4, 4)
-POLYOPT_SYSTEM(5, 1)
-POLYOPT_SYSTEM(5, 2)
-POLYOPT_SYSTEM(5, 4)
-POLYOPT_SYSTEM(5, 5)
-POLYOPT_SYSTEM(6, 6)
-#undef POLYOPT_SYSTEM
+POLYOPT_POLY_TYPES_N(1)
+POLYOPT_POLY_TYPES_N(2)
+POLYOPT_POLY_TYPES_N(3)
+POLYOPT_POLY_TYPES_N(4)
+POLYOPT_POLY_TYPES_N(5)
+POLYOPT_POLY_TYPES_N(6)
+#undef POLYOPT_POLY_TYPES_N
 
 }  // namespace polyopt

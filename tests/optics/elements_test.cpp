@@ -19,7 +19,7 @@
 #include "optics/ray_transfer.h"
 #include "optics/surface.h"
 #include "optics/tracer.h"
-#include "poly/trunc_poly.h"
+#include "poly/composition.h"
 
 using namespace polyopt;
 

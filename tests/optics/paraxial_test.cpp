@@ -9,7 +9,7 @@
 #include "optics/material.h"
 #include "optics/paraxial.h"
 #include "optics/surface.h"
-#include "poly/trunc_poly.h"
+#include "poly/composition.h"
 
 using namespace polyopt;
 

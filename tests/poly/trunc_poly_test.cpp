@@ -1,6 +1,5 @@
-// Tests of the truncated polynomial engine (src/poly/trunc_poly.h, monomial_index.h, format.h):
-// ring identities, truncation semantics, the graded monomial index, composition, derivatives,
-// evaluation, printing and export.
+// Tests of truncated polynomials (src/poly/trunc_poly.h): ring identities, truncation semantics,
+// powers, derivatives, evaluation, export and the supplement's type names.
 #include <catch2/catch.hpp>
 
 #include <fmt/format.h>
@@ -14,75 +13,14 @@
 #include <type_traits>
 #include <vector>
 
-#include "poly/format.h"
-#include "poly/monomial_index.h"
+#include "poly/composition.h"
+#include "poly/poly_term.h"
 #include "poly/trunc_poly.h"
+#include "poly/trunc_poly_system.h"
+#include "poly_test_util.h"
 
 using namespace polyopt;
-
-namespace {
-
-template <int N>
-using Var = std::integral_constant<int, N>;
-
-/// A dense polynomial with coefficients uniform in [-1, 1] (no constant term on request).
-template <class S, int N>
-TruncPoly<S, N> random_poly(int degree, std::mt19937& rng, bool constant = true) {
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  auto p = TruncPoly<S, N>::zero(degree);
-  for (std::size_t i = 0; i < p.size(); ++i) p[i] = static_cast<S>(u(rng));
-  if (!constant) p[0] = S(0);
-  return p;
-}
-
-template <class S, int I, int O>
-TruncPolySystem<S, I, O> random_system(int degree, std::mt19937& rng, bool constant = true) {
-  TruncPolySystem<S, I, O> s;
-  for (int k = 0; k < O; ++k) s[k] = random_poly<S, I>(degree, rng, constant);
-  return s;
-}
-
-template <class S, int N>
-double max_abs(const TruncPoly<S, N>& p) {
-  double m = 0;
-  for (std::size_t i = 0; i < p.size(); ++i) m = std::max(m, std::abs(static_cast<double>(p[i])));
-  return m;
-}
-
-/// Largest coefficient difference; the degrees must match (-1 degree mismatch is reported as inf).
-template <class S, int N>
-double max_diff(const TruncPoly<S, N>& a, const TruncPoly<S, N>& b) {
-  if (a.degree() != b.degree() || a.size() != b.size()) return INFINITY;
-  double m = 0;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    m = std::max(m, std::abs(static_cast<double>(a[i]) - static_cast<double>(b[i])));
-  return m;
-}
-
-/// max_diff relative to the size of the coefficients (at least 1).
-template <class S, int N>
-double rel_diff(const TruncPoly<S, N>& a, const TruncPoly<S, N>& b) {
-  return max_diff(a, b) / std::max({1.0, max_abs(a), max_abs(b)});
-}
-
-std::size_t binomial(int n, int k) {
-  if (k < 0 || k > n) return 0;
-  double r = 1;
-  for (int i = 1; i <= k; ++i) r = r * (n - k + i) / i;
-  return static_cast<std::size_t>(std::llround(r));
-}
-
-double factorial(int n) {
-  double r = 1;
-  for (int i = 2; i <= n; ++i) r *= i;
-  return r;
-}
-
-/// The degrees tested: all the way to kMaxDegree (in 6 variables the product table then holds
-/// C(27, 12) = 17 million entries, about a second of the suite).
-const std::vector<int> kRingDegrees = {0, 1, 3, 5, 9, kMaxDegree};
-
-}  // namespace
+using namespace polyopt::test;
 
 TEMPLATE_TEST_CASE("TruncPoly multiplication is commutative, associative and distributes over +", "[poly][trunc_poly]",
                    Var<2>, Var<3>, Var<4>, Var<5>, Var<6>) {
@@ -220,152 +158,6 @@ TEST_CASE("truncation: nothing above the working degree survives, mixed degrees 
   }
 }
 
-TEST_CASE("MonomialIndex numbers the monomials in graded order", "[poly][monomial_index]") {
-  for (int n = 1; n <= kMaxVars; ++n) {
-    for (int degree : {0, 1, 2, 3, 5, 9, kMaxDegree}) {
-      CAPTURE(n, degree);
-      const MonomialIndex& idx = MonomialIndex::get(n, degree);
-      REQUIRE(idx.nvars() == n);
-      REQUIRE(idx.degree() == degree);
-      REQUIRE(idx.size() == binomial(n + degree, n));
-      REQUIRE(MonomialIndex::count(n, degree) == binomial(n + degree, n));
-      for (int d = -1; d <= degree + 1; ++d) {
-        CAPTURE(d);
-        CHECK(idx.count_up_to(d) == (d < 0 ? 0 : binomial(n + std::min(d, degree), n)));
-      }
-      bool ok = true;
-      std::size_t first_bad = 0;
-      std::vector<int> e(n), prev(n);
-      for (std::size_t i = 0; i < idx.size() && ok; ++i) {
-        int sum = 0;
-        for (int v = 0; v < n; ++v) sum += e[v] = idx.exponents(i)[v];
-        // Round trip, degrees, graded order and descending exponents within a degree.
-        if (idx.index_of(e.data()) != i || idx.degree_of(i) != sum) ok = false;
-        if (i > 0) {
-          if (idx.degree_of(i) < idx.degree_of(i - 1)) ok = false;
-          if (idx.degree_of(i) == idx.degree_of(i - 1) &&
-              !std::lexicographical_compare(e.begin(), e.end(), prev.begin(), prev.end()))
-            ok = false;
-          // The parent tree: x^e_i = x^e_parent * x_var, var the last variable used.
-          std::vector<int> pe(n);
-          for (int v = 0; v < n; ++v) pe[v] = idx.exponents(idx.parent(i))[v];
-          const int var = idx.parent_var(i);
-          pe[var] += 1;
-          if (pe != e) ok = false;
-          for (int v = var + 1; v < n; ++v)
-            if (e[v] != 0) ok = false;
-        }
-        if (!ok) first_bad = i;
-        prev = e;
-      }
-      CAPTURE(first_bad);
-      CHECK(ok);
-    }
-  }
-}
-
-TEST_CASE("MonomialIndex: lower degrees are prefixes, the product table multiplies exponents",
-          "[poly][monomial_index]") {
-  for (int n = 1; n <= kMaxVars; ++n) {
-    const MonomialIndex& hi = MonomialIndex::get(n, 9);
-    for (int degree : {0, 1, 4, 8}) {
-      CAPTURE(n, degree);
-      const MonomialIndex& lo = MonomialIndex::get(n, degree);
-      bool prefix = true;
-      for (std::size_t i = 0; i < lo.size(); ++i)
-        for (int v = 0; v < n; ++v)
-          if (lo.exponents(i)[v] != hi.exponents(i)[v]) prefix = false;
-      CHECK(prefix);
-      CHECK(hi.count_up_to(degree) == lo.size());
-    }
-    for (int degree : {0, 3, 6}) {
-      CAPTURE(n, degree);
-      const MonomialIndex& idx = MonomialIndex::get(n, degree);
-      bool products = true;
-      for (std::size_t i = 0; i < idx.size(); ++i) {
-        const std::uint32_t* row = idx.product_row(i);
-        const std::size_t len = idx.count_up_to(degree - idx.degree_of(i));
-        for (std::size_t j = 0; j < len; ++j)
-          for (int v = 0; v < n; ++v)
-            if (idx.exponents(row[j])[v] != idx.exponents(i)[v] + idx.exponents(j)[v]) products = false;
-      }
-      CHECK(products);
-    }
-  }
-  // The first monomials of 3 variables, spelled out.
-  const MonomialIndex& idx = MonomialIndex::get(3, 2);
-  const std::vector<std::array<int, 3>> expected = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {2, 0, 0},
-                                                    {1, 1, 0}, {1, 0, 1}, {0, 2, 0}, {0, 1, 1}, {0, 0, 2}};
-  REQUIRE(idx.size() == expected.size());
-  for (std::size_t i = 0; i < expected.size(); ++i) {
-    CAPTURE(i);
-    for (int v = 0; v < 3; ++v) CHECK(idx.exponents(i)[v] == expected[i][v]);
-  }
-}
-
-TEMPLATE_TEST_CASE("composition with the identity is a no-op on both sides", "[poly][compose]", Var<2>, Var<4>,
-                   Var<5>) {
-  constexpr int N = TestType::value;
-  std::mt19937 rng(5 + N);
-  for (int degree : {1, 3, 5, 7}) {
-    CAPTURE(N, degree);
-    const auto s = random_system<double, N, N>(degree, rng);  // with constant terms
-    const auto id = TruncPolySystem<double, N, N>::identity(degree);
-    const auto left = id >> s, right = s >> id;
-    for (int k = 0; k < N; ++k) {
-      CAPTURE(k);
-      CHECK(max_diff(left[k], s[k]) == 0.0);
-      CHECK(max_diff(right[k], s[k]) == 0.0);
-    }
-    // A scalar function composed after the identity.
-    CHECK(max_diff(id >> s[0], s[0]) == 0.0);
-  }
-}
-
-TEST_CASE("composition is associative for inner systems without constant terms", "[poly][compose]") {
-  std::mt19937 rng(4242);
-  for (int degree : {1, 3, 5, 7}) {
-    CAPTURE(degree);
-    const auto a = random_system<double, 3, 4>(degree, rng, false);
-    const auto b = random_system<double, 4, 2>(degree, rng, false);
-    const auto c = random_system<double, 2, 3>(degree, rng, true);
-    const auto left = (a >> b) >> c, right = a >> (b >> c);
-    for (int k = 0; k < 3; ++k) {
-      CAPTURE(k);
-      CHECK(left[k].degree() == degree);
-      CHECK(rel_diff(left[k], right[k]) < 1e-12);
-    }
-  }
-  // Square systems at degree 9 in 4 variables (the optics case).
-  const auto a = random_system<double, 4, 4>(9, rng, false), b = random_system<double, 4, 4>(9, rng, false),
-             c = random_system<double, 4, 4>(9, rng, false);
-  const auto left = (a >> b) >> c, right = a >> (b >> c);
-  for (int k = 0; k < 4; ++k) {
-    CAPTURE(k);
-    CHECK(rel_diff(left[k], right[k]) < 1e-11);
-  }
-}
-
-TEST_CASE("composition agrees with evaluation: (a >> b)(x) = b(a(x)) to the truncation order", "[poly][compose]") {
-  // a and b are exact polynomials of degree 2; their composition (degree 4) is exact at degree 4.
-  std::mt19937 rng(31);
-  auto a = random_system<double, 3, 3>(2, rng, false), b = random_system<double, 3, 3>(2, rng, true);
-  for (int k = 0; k < 3; ++k) {
-    a[k] = a[k].with_degree(4);
-    b[k] = b[k].with_degree(4);
-  }
-  const auto ab = a >> b;
-  const double x[3] = {0.3, -0.7, 0.45};
-  double ax[3], bax[3], abx[3];
-  a.evaluate(x, ax);
-  b.evaluate(ax, bax);
-  ab.evaluate(x, abx);
-  for (int k = 0; k < 3; ++k) {
-    CAPTURE(k, bax[k], abx[k]);
-    CHECK(std::abs(bax[k] - abx[k]) < 1e-13);
-  }
-}
-
 TEST_CASE("(x0 + x1 + 1)^5 has the multinomial coefficients", "[poly][trunc_poly]") {
   const auto p = Poly2d::variable(0, 5) + Poly2d::variable(1, 5) + 1.0;
   for (const Poly2d& q : {pow(p, 5), p * p * p * p * p}) {
@@ -480,48 +272,6 @@ TEST_CASE("evaluate in float, evaluate_double and a direct sum over the terms ag
   CHECK(my[1] == Approx(std::pow(1.5, 6)).epsilon(1e-14));
 }
 
-TEST_CASE("operator<< and fmt print readable equations", "[poly][format]") {
-  const auto x0 = Poly2d::variable(0, 3), x1 = Poly2d::variable(1, 3);
-  const auto print = [](const auto& p) {
-    std::ostringstream os;
-    os << p;
-    return os.str();
-  };
-  struct Case {
-    Poly2d p;
-    std::string text;
-  };
-  const std::vector<Case> cases = {
-      {0.5 * x0 * x0 + x0 * x1, "0.5 * x0^2 + 1 * x0 * x1"},
-      {3.0 - 2.0 * x1 + 0.25 * x0 * x1 * x1, "3 - 2 * x1 + 0.25 * x0 * x1^2"},
-      {-1.5 * x0 + x1 * x1 * x1, "-1.5 * x0 + 1 * x1^3"},
-      {Poly2d::zero(3), "0"},
-      {Poly2d(7.0), "7"},
-      {x0 * x0 * x0 - x0 * x1 * x1, "1 * x0^3 - 1 * x0 * x1^2"},
-  };
-  for (const auto& c : cases) {
-    CHECK(print(c.p) == c.text);
-    CHECK(fmt::format("{}", c.p) == c.text);
-  }
-  TruncPolySystem<double, 2, 2> s;
-  s[0] = x0;
-  s[1] = 2.0 * x1 - 1.0;
-  CHECK(print(s) == "y0 = 1 * x0\ny1 = -1 + 2 * x1\n");
-  CHECK(fmt::format("{}", s) == print(s));
-  const PolyTerm<double, 2> t(2.0, {1, 3});
-  CHECK(print(t) == "2 * x0 * x1^3");
-  CHECK(fmt::format("{}", t) == "2 * x0 * x1^3");
-}
-
-TEST_CASE("a float polynomial prints its float coefficients, not their double expansion", "[poly][format]") {
-  // 0.1f is 0.100000001490116..., whose shortest float text is "0.1".
-  const auto p = Poly2f::variable(0, 2) * 0.1f + Poly2f::variable(1, 2) * 0.3f;
-  std::ostringstream os;
-  os << p;
-  CHECK(os.str() == "0.1 * x0 + 0.3 * x1");
-  CHECK(fmt::format("{}", p) == "0.1 * x0 + 0.3 * x1");
-}
-
 TEST_CASE("export_terms gives flat arrays in graded order", "[poly][export]") {
   std::mt19937 rng(3);
   auto p = random_poly<double, 4>(5, rng);
@@ -553,59 +303,6 @@ TEST_CASE("export_terms gives flat arrays in graded order", "[poly][export]") {
   export_terms(Poly2d::variable(1, 2) * 3.0, c2, e2);
   CHECK(c2 == std::vector<double>{42.0, 3.0});
   CHECK(e2 == std::vector<std::uint8_t>{0, 1});
-}
-
-TEST_CASE("PolyTerm arithmetic", "[poly][term]") {
-  const Term2d a(3.0, {2, 1}), b(-0.5, {0, 2});
-  const auto ab = a * b;
-  CHECK(ab.coefficient == -1.5);
-  CHECK(ab.exponents == std::array<int, 2>{2, 3});
-  CHECK(ab.degree() == 5);
-  CHECK((a * 2.0).coefficient == 6.0);
-  CHECK((2.0 * a).exponents == a.exponents);
-  CHECK((-a).coefficient == -3.0);
-  const double x[2] = {2.0, 3.0};
-  CHECK(a.evaluate(x) == 3.0 * 4.0 * 3.0);
-  const auto v = Term2d::variable(1, 4.0);
-  CHECK(v.coefficient == 4.0);
-  CHECK(v.exponents == std::array<int, 2>{0, 1});
-
-  // Two terms make a polynomial of the higher degree.
-  const Poly2d sum = a + b;
-  CHECK(sum.degree() == 3);
-  CHECK(sum.num_terms() == 2);
-  CHECK(sum.coefficient({2, 1}) == 3.0);
-  CHECK(sum.coefficient({0, 2}) == -0.5);
-  const Poly2d diff = a - b;
-  CHECK(diff.coefficient({0, 2}) == 0.5);
-  // A polynomial and a term.
-  const auto p = Poly2d::variable(0, 3) + 1.0;
-  const Poly2d pa = p + a;
-  CHECK(pa.coefficient({2, 1}) == 3.0);
-  CHECK(pa.coefficient({1, 0}) == 1.0);
-  CHECK((p - a).coefficient({2, 1}) == -3.0);
-  const Poly2d pb = p * b;  // (x0 + 1) * -0.5 x1^2
-  CHECK(pb.degree() == 3);
-  CHECK(pb.num_terms() == 2);
-  CHECK(pb.coefficient({1, 2}) == -0.5);
-  CHECK(pb.coefficient({0, 2}) == -0.5);
-  CHECK((p * a).coefficient({3, 1}) == 0.0);  // degree 4 > 3: truncated
-  CHECK((p * a).coefficient({2, 1}) == 3.0);
-  CHECK(max_diff(b * p, pb) == 0.0);
-}
-
-TEST_CASE("a constant without a degree times a term keeps the term", "[poly][term]") {
-  // TruncPoly(2.0) takes its partner's degree in every operation; with + a term's degree does
-  // (2 + 3 x0), so 2 * (3 x0) must be 6 x0 rather than lose the term.
-  const Poly2d two(2.0);
-  const Term2d t(3.0, {1, 0});
-  const Poly2d sum = two + t;
-  CHECK(sum.coefficient({1, 0}) == 3.0);
-  CHECK(sum.constant_term() == 2.0);
-  const Poly2d product = two * t, reversed = t * two;
-  CAPTURE(product.degree(), reversed.degree());
-  CHECK(product.coefficient({1, 0}) == 6.0);
-  CHECK(reversed.coefficient({1, 0}) == 6.0);
 }
 
 TEST_CASE("the supplement's predefined type names exist", "[poly][types]") {
