@@ -150,6 +150,7 @@ if(POLYOPT_BUILD_TESTS)
     tests/compile/compiler_test.cpp
     tests/compile/fit_test.cpp
     tests/compile/ray_csv_test.cpp
+    tests/compile/ray_set_test.cpp
     tests/compile/symmetric_form_test.cpp
     tests/compile/sampling_test.cpp
     tests/emit/blob_test.cpp

@@ -1,6 +1,8 @@
 // polyopt validate: the generated kernel against the exact tracer kernel on an OpenCL device.
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 
@@ -24,6 +26,11 @@ json validation_json(const ValidationReport& r) {
   if (r.fitted) j["train_rms_um"] = finite_or_null(r.train_rms_um);
   const json accuracy = accuracy_json(r.accuracy);
   for (const auto& item : accuracy.items()) j[item.key()] = item.value();
+  j["field_points"] = r.field_points;
+  j["dropped_field_points"] = r.dropped_field_points;
+  j["dropped_field_fractions"] = r.dropped_fields;
+  j["pupil_rays"] = r.pupil_rays;
+  j["dropped_pupil_rays"] = r.dropped_pupil_rays;
   j["terms"] = r.total_terms;
   j["compile_ms"] = r.compile_ms;
   j["float_vs_double_max_um"] = finite_or_null(r.float_vs_double_max_um);
@@ -68,6 +75,19 @@ struct ValidateCommand final : Command {
                  r.degree, r.num_vars, r.double_precision ? "double" : "float", r.device);
       fmt::print("  rays {}: exact passes {}, polynomial passes {}, vignetting agreement {:.2f} %\n", a.rays,
                  a.valid_reference, a.valid_test, 100 * a.vignetting_agreement);
+      if (r.dropped_field_points > 0) {
+        std::vector<int> percent;
+        for (double f : r.dropped_fields) percent.push_back(static_cast<int>(std::lround(100 * f)));
+        std::sort(percent.begin(), percent.end());
+        percent.erase(std::unique(percent.begin(), percent.end()), percent.end());
+        fmt::print(
+            "  not compared: {} of {} field points, at {} % of the field, whose chief ray cannot be aimed at the "
+            "stop\n",
+            r.dropped_field_points, r.field_points, fmt::join(percent, ", "));
+      }
+      if (r.dropped_pupil_rays > 0)
+        fmt::print("  not compared: {} of {} pupil rays that cannot be aimed from their chief ray\n",
+                   r.dropped_pupil_rays, r.pupil_rays);
       fmt::print("  {:<10}{:>8}{:>12}{:>12}{:>12}{:>14}{:>12}\n", "field", "rays", "rms um", "p99 um", "max um",
                  "rms dir", "max dT");
       auto row = [](const char* label, const ZoneErrors& z) {

@@ -70,6 +70,11 @@ RaySet standard_rays(const Lens& original, const RaySetOptions& options) {
   const double ep = std::isfinite(para.y.entrance_pupil) ? para.y.entrance_pupil : 0.0;
   for (const Field& field : fields) {
     for (double lambda : wavelengths) {
+      ++set.field_points;
+      auto drop_field = [&] {
+        ++set.dropped_field_points;
+        set.dropped_fields.push_back(field.fraction);
+      };
       // The ray's aiming variables (u, v) and how a ray is made from them for this field.
       double ox = 0, oy = 0;  // field parameter: direction (infinity), object point (finite) or sensor point
       std::function<RayIn(double, double)> make;
@@ -81,8 +86,10 @@ RaySet standard_rays(const Lens& original, const RaySetOptions& options) {
       } else if (original.object_at_infinity) {
         // The field angle whose real chief ray lands at the image point.
         double dx, dy;
-        if (!field_direction(lens, stop, efl_x, efl_y, ep, field.hx, field.hy, lambda, image_distance, dx, dy))
+        if (!field_direction(lens, stop, efl_x, efl_y, ep, field.hx, field.hy, lambda, image_distance, dx, dy)) {
+          drop_field();
           continue;
+        }
         u = -ep * dx;
         v = -ep * dy;
         make = [=](double a, double b) { return RayIn{a, b, dx, dy, lambda}; };
@@ -99,12 +106,19 @@ RaySet standard_rays(const Lens& original, const RaySetOptions& options) {
       }
       // Aim the chief ray, then each pupil ray from it.
       double cu = u, cv = v;
-      if (!aim(stop, make, 0, 0, cu, cv)) continue;
+      if (!aim(stop, make, 0, 0, cu, cv)) {
+        drop_field();
+        continue;
+      }
       for (const auto& p : pupil) {
         double pu = cu, pv = cv;
+        ++set.pupil_rays;
         if (p[0] != 0 || p[1] != 0) {
           // Walk out from the chief ray in steps so Newton stays in the ray's domain.
-          if (!aim_from_centre(stop, make, p[0] * stop_radius, p[1] * stop_radius, pu, pv)) continue;
+          if (!aim_from_centre(stop, make, p[0] * stop_radius, p[1] * stop_radius, pu, pv)) {
+            ++set.dropped_pupil_rays;
+            continue;
+          }
         }
         set.rays.push_back(make(pu, pv));
         set.field.push_back(field.fraction);

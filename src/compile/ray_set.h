@@ -22,6 +22,12 @@ struct RaySetOptions {
 struct RaySet {
   std::vector<RayIn> rays;
   std::vector<double> field;  ///< per ray: the fraction of the half-diagonal of its image point
+  /// What the set left out, so a report can say so: field points (times wavelengths) whose chief
+  /// ray could not be aimed at the centre of the stop (a fisheye's outer field past what its
+  /// stop sees), and pupil points that could not be reached from an aimed chief ray.
+  std::size_t field_points = 0, dropped_field_points = 0;
+  std::size_t pupil_rays = 0, dropped_pupil_rays = 0;
+  std::vector<double> dropped_fields;  ///< the field fraction of each dropped field point
 };
 
 struct CompiledLens;

@@ -1,6 +1,5 @@
 #include "device/validate.h"
 
-#include <algorithm>
 #include <cmath>
 
 #include "device/exact_device.h"
@@ -77,6 +76,11 @@ ValidationReport validate_lens(const Lens& lens, const ValidateOptions& options,
   report.total_terms = total_terms(compiled);
 
   const RaySet set = standard_rays(lens, ray_set_options_for(compiled, options.rays));
+  report.field_points = set.field_points;
+  report.dropped_field_points = set.dropped_field_points;
+  report.pupil_rays = set.pupil_rays;
+  report.dropped_pupil_rays = set.dropped_pupil_rays;
+  report.dropped_fields = set.dropped_fields;
   const ExactReference reference = exact_reference(lens, compiled);
   const auto exact =
       trace_exact_device(device, reference.lens, set.rays, reference.options, false, &report.exact_timings);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "compile/compiler.h"
 #include "compile/ray_set.h"
@@ -23,7 +24,10 @@ struct ValidationReport {
   double train_rms_um = NAN;  ///< a fit's error on its own training rays (the report's rays are others)
   bool double_precision = false;
   Accuracy accuracy;
-  std::size_t total_terms = 0;  ///< terms in the ray map, transmittance and apertures
+  /// The standard set's field points and pupil rays, and those it could not aim (not compared).
+  std::size_t field_points = 0, dropped_field_points = 0, pupil_rays = 0, dropped_pupil_rays = 0;
+  std::vector<double> dropped_fields;  ///< the field fraction of each dropped field point
+  std::size_t total_terms = 0;         ///< terms in the ray map, transmittance and apertures
   double compile_ms = 0;
   DeviceTimings exact_timings, poly_timings;
   /// Largest |float kernel - double kernel| image position over the rays both pass (um): what

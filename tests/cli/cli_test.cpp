@@ -992,9 +992,13 @@ TEST_CASE("validate reports JSON and fails a limit it cannot meet", "[cli][pocl]
   REQUIRE(r.status == 0);
   const nlohmann::json j = nlohmann::json::parse(r.out);
   for (const char* key : {"lens", "degree", "variables", "precision", "device", "rays", "valid_exact", "valid_poly",
-                          "vignetting_agreement", "rms_position_error_um", "max_position_error_um", "terms"})
+                          "vignetting_agreement", "rms_position_error_um", "max_position_error_um", "terms",
+                          "field_points", "dropped_field_points", "dropped_field_fractions", "pupil_rays",
+                          "dropped_pupil_rays"})
     CHECK(j.contains(key));
   CHECK(j["degree"] == 5);
+  CHECK(j["dropped_field_points"] == 0);
+  CHECK(j["pupil_rays"].get<int>() - j["dropped_pupil_rays"].get<int>() == j["rays"].get<int>());
   CHECK(j["precision"] == "float");
   CHECK(j["valid_poly"].get<int>() > 0);
 

@@ -64,48 +64,64 @@ TEST_CASE("validation error falls with the degree", "[pocl]") {
   }
 }
 
+namespace {
+/// One run of the corpus regression against its limits in lenses/regression.json: RMS over 0-80 %
+/// and 80-100 % of the field, p99 over the whole field, direction and transmittance error,
+/// vignetting agreement, and the ray count, which must not change (a ray set that silently
+/// shrinks would make every error look smaller).
+void check_run(const std::string& name, const std::string& kind, const nlohmann::json& limits, CompileOptions options,
+               int rays) {
+  const Lens lens = load_lens(lens_path(name));
+  options.degree = limits.at("degree").get<int>();
+  ValidateOptions vo;
+  vo.compile = options;
+  vo.rays = rays;
+  const ValidationReport r = validate_lens(lens, vo, device());
+  INFO(name << ": " << kind << " of degree " << options.degree);
+  const Accuracy& a = r.accuracy;
+  CAPTURE(a.rays, a.inner.rms_position_um, a.zones[2].rms_position_um, a.all.p99_position_um, a.all.rms_direction,
+          a.all.max_transmittance, a.vignetting_agreement);
+  CHECK(r.fitted == options.fit);
+  CHECK(a.both_valid > 0);
+  CHECK(a.rays == limits.at("rays").get<std::size_t>());
+  CHECK(a.inner.rms_position_um <= limits.at("max_rms_80_um").get<double>());
+  CHECK(a.zones[2].rms_position_um <= limits.at("max_rms_100_um").get<double>());
+  CHECK(a.all.p99_position_um <= limits.at("max_p99_um").get<double>());
+  CHECK(a.all.rms_direction <= limits.at("max_rms_direction").get<double>());
+  if (limits.contains("max_transmittance_error"))
+    CHECK(a.all.max_transmittance <= limits.at("max_transmittance_error").get<double>());
+  CHECK(a.vignetting_agreement >= limits.at("min_vignetting_agreement").get<double>());
+}
+}  // namespace
+
+// The Taylor expansions at their configured degrees, and the spectral (--spectral) and reverse
+// (--reverse) runs configured for some lenses, float kernel on PoCL, on the standard rays.
 TEST_CASE("corpus regression: every lens within its limits at its configured degree", "[pocl][corpus]") {
   const auto config = nlohmann::json::parse(read_file(lens_path("regression.json")));
-  for (const auto& [name, limits] : config.at("lenses").items()) {
-    if (!limits.contains("degree")) continue;  // fitted only (below)
-    const Lens lens = load_lens(lens_path(name));
-    ValidateOptions vo;
-    vo.compile.degree = limits.at("degree").get<int>();
-    vo.rays = config.at("rays").get<int>();
-    const ValidationReport r = validate_lens(lens, vo, device());
-    INFO(name << " at degree " << vo.compile.degree);
-    CAPTURE(r.accuracy.inner.rms_position_um, r.accuracy.vignetting_agreement, r.accuracy.both_valid);
-    CHECK(r.accuracy.both_valid > 0);
-    CHECK(r.accuracy.inner.rms_position_um <= limits.at("max_rms_80_um").get<double>());
-    CHECK(r.accuracy.vignetting_agreement >= limits.at("min_vignetting_agreement").get<double>());
+  const int rays = config.at("rays").get<int>();
+  for (const auto& [name, entry] : config.at("lenses").items()) {
+    if (entry.contains("degree")) check_run(name, "Taylor expansion", entry, CompileOptions{}, rays);
+    if (entry.contains("spectral")) {
+      CompileOptions o;
+      o.spectral = true;
+      check_run(name, "spectral Taylor expansion", entry.at("spectral"), o, rays);
+    }
+    if (entry.contains("reverse")) {
+      CompileOptions o;
+      o.reverse = true;
+      check_run(name, "reverse Taylor expansion", entry.at("reverse"), o, rays);
+    }
   }
 }
 
-// The fitted systems (compile --fit) at their configured degrees, float kernel on PoCL, on the
-// standard rays (none of which is a training ray): RMS over 0-80 % and 80-100 % of the field,
-// p99 over the whole field, direction error, vignetting agreement, and the ray count, which
-// must not change (a ray set that silently shrinks would make every error look smaller).
+// The fitted systems (compile --fit) at their configured degrees; none of the standard rays is a
+// training ray.
 TEST_CASE("corpus regression: every fitted lens within its limits", "[pocl][corpus][fit]") {
   const auto config = nlohmann::json::parse(read_file(lens_path("regression.json")));
   for (const auto& [name, entry] : config.at("lenses").items()) {
     if (!entry.contains("fit")) continue;
-    const auto& limits = entry.at("fit");
-    const Lens lens = load_lens(lens_path(name));
-    ValidateOptions vo;
-    vo.compile.fit = true;
-    vo.compile.degree = limits.at("degree").get<int>();
-    vo.rays = config.at("rays").get<int>();
-    const ValidationReport r = validate_lens(lens, vo, device());
-    INFO(name << ": fit of degree " << vo.compile.degree);
-    const Accuracy& a = r.accuracy;
-    CAPTURE(a.rays, a.inner.rms_position_um, a.zones[2].rms_position_um, a.all.p99_position_um, a.all.rms_direction,
-            a.vignetting_agreement);
-    CHECK(r.fitted);
-    CHECK(a.rays == limits.at("rays").get<std::size_t>());
-    CHECK(a.inner.rms_position_um <= limits.at("max_rms_80_um").get<double>());
-    CHECK(a.zones[2].rms_position_um <= limits.at("max_rms_100_um").get<double>());
-    CHECK(a.all.p99_position_um <= limits.at("max_p99_um").get<double>());
-    CHECK(a.all.rms_direction <= limits.at("max_rms_direction").get<double>());
-    CHECK(a.vignetting_agreement >= limits.at("min_vignetting_agreement").get<double>());
+    CompileOptions o;
+    o.fit = true;
+    check_run(name, "fit", entry.at("fit"), o, config.at("rays").get<int>());
   }
 }
