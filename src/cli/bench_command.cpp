@@ -51,9 +51,10 @@ struct BenchCommand final : Command {
   void setup(CLI::App* app) override {
     app->add_option("LENS.json", lens_path, "Lens prescription")->required();
     flags.add(app);
-    app->add_option("--rays", rays, "Rays per throughput run (default 1000000)");
-    app->add_option("--repeat", repeat, "Repetitions; the median is reported (default 5)");
-    app->add_option("--max-degree", max_degree, "Highest degree of the compile-time table (default 11)");
+    app->add_option("--rays", rays, "Rays per throughput run (default 1000000)")->check(CLI::Range(1, 100000000));
+    app->add_option("--repeat", repeat, "Repetitions; the median is reported (default 5)")->check(CLI::Range(1, 1000));
+    app->add_option("--max-degree", max_degree, "Highest degree of the compile-time table (default 11)")
+        ->check(CLI::Range(3, kMaxDegree));
     app->add_option("--device", device, "OpenCL device: P:D, or part of its name (default: PoCL's CPU)");
     app->add_option("--target", targets,
                     "What runs the polynomials besides the CPU evaluator: opencl (the kernel on --device), c (the "
@@ -66,11 +67,6 @@ struct BenchCommand final : Command {
     const bool on_opencl = std::count(chosen.begin(), chosen.end(), Target::opencl) > 0;
     const bool on_c = std::count(chosen.begin(), chosen.end(), Target::c) > 0;
     const Lens lens = load_lens(lens_path);
-    if (rays < 1 || rays > 100000000)
-      throw Error("--rays", fmt::format("must be between 1 and 100000000, got {}", rays));
-    if (repeat < 1 || repeat > 1000) throw Error("--repeat", fmt::format("must be between 1 and 1000, got {}", repeat));
-    if (max_degree < 3 || max_degree > kMaxDegree)
-      throw Error("--max-degree", fmt::format("must be between 3 and {}, got {}", kMaxDegree, max_degree));
     json j{{"lens", lens.name}, {"variables", flags.spectral ? 5 : 4}};
     // Compile time per degree: the median of `repeat` compiles.
     json compile_table = json::array();

@@ -23,13 +23,13 @@ struct ReportCommand final : Command {
     flags.add(app, false);
     app->add_flag("--spectral", flags.spectral,
                   "Draw the F and C lines beside lambda0 (the polynomials get the wavelength as fifth variable)");
-    app->add_option("--rays", rays, "Approximate number of rays of the accuracy table (default 2000)");
+    app->add_option("--rays", rays, "Approximate number of rays of the accuracy table (default 2000)")
+        ->check(CLI::Range(1, 10000000));
   }
   int run() override {
     const std::string ext = std::filesystem::path(output).extension().string();
     if (ext != ".html" && ext != ".htm")
       throw Error("-o", fmt::format("the output of polyopt report is an HTML file (NAME.html), got '{}'", output));
-    if (rays < 1 || rays > 10000000) throw Error("--rays", fmt::format("must be between 1 and 10000000, got {}", rays));
     const Lens lens = load_lens(lens_path);
     const CompiledLens compiled = compile_lens(lens, flags.options());
     plot::ReportInput report;

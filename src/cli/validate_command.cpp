@@ -46,7 +46,8 @@ struct ValidateCommand final : Command {
   void setup(CLI::App* app) override {
     app->add_option("LENS.json", lens_path, "Lens prescription")->required();
     flags.add(app);
-    app->add_option("--rays", rays, "Approximate number of rays in the standard set (default 4000)");
+    app->add_option("--rays", rays, "Approximate number of rays in the standard set (default 4000)")
+        ->check(CLI::Range(1, 10000000));
     app->add_option("--device", device, "OpenCL device: P:D, or part of its name (default: PoCL's CPU)");
     app->add_flag("--double", double_precision, "Run the polynomial kernel in double (default float)");
     app->add_flag("--json", as_json, "Print the report as JSON");
@@ -58,7 +59,6 @@ struct ValidateCommand final : Command {
   }
   int run() override {
     const Lens lens = load_lens(lens_path);
-    if (rays < 1 || rays > 10000000) throw Error("--rays", fmt::format("must be between 1 and 10000000, got {}", rays));
     OpenCLContext context(device);
     ValidateOptions vo;
     vo.compile = flags.options();

@@ -2,7 +2,7 @@
 
 #include <fmt/format.h>
 
-#include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <vector>
@@ -88,15 +88,21 @@ bool RayCsvReader::next(RayIn& ray) {
     double v[5] = {0, 0, 0, 0, default_lambda_};
     static const char* names[5] = {"x", "y", "dx", "dy", "lambda_nm"};
     for (std::size_t i = 0; i < expected; ++i) {
-      const char* begin = fields[i].c_str();
-      char* end = nullptr;
-      errno = 0;
-      v[i] = std::strtod(begin, &end);
-      if (fields[i].empty() || *end != '\0')
-        throw Error(where, fmt::format("{}: not a number: '{}'", names[i], fields[i]));
-      // Overflow is an error; underflow (1e-400) is a number too small to matter.
-      if (errno == ERANGE && std::abs(v[i]) > 1.0)
-        throw Error(where, fmt::format("{}: {} is out of the range of a double (about 1.8e308)", names[i], fields[i]));
+      // std::from_chars, not strtod: a ray file reads the same under every locale (strtod takes
+      // "1,5" for 1.5 under a German one).
+      const std::string& f = fields[i];
+      const char* begin = f.data() + (!f.empty() && f[0] == '+' ? 1 : 0);
+      const char* last = f.data() + f.size();
+      const auto [end, ec] = std::from_chars(begin, last, v[i]);
+      if (f.empty() || end != last || (ec != std::errc() && ec != std::errc::result_out_of_range))
+        throw Error(where, fmt::format("{}: not a number: '{}'", names[i], f));
+      if (ec == std::errc::result_out_of_range) {
+        // Underflow (1e-400) is a number too small to matter; overflow is an error.
+        const auto e = f.find_first_of("eE");
+        if (e == std::string::npos || e + 1 >= f.size() || f[e + 1] != '-')
+          throw Error(where, fmt::format("{}: {} is out of the range of a double (about 1.8e308)", names[i], f));
+        v[i] = 0;
+      }
       if (!std::isfinite(v[i])) throw Error(where, fmt::format("{}: must be finite, got {}", names[i], fields[i]));
     }
     const double s = v[2] * v[2] + v[3] * v[3];

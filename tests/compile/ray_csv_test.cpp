@@ -62,3 +62,23 @@ TEST_CASE("ray_csv: without a lambda_nm column a default wavelength that is not 
 }
 
 }  // namespace
+
+TEST_CASE("ray_csv: numbers as C writes them, under any locale; overflow is an error, underflow is zero", "[ray_csv]") {
+  std::istringstream text("x,y,dx,dy\n+1.5,-2e-3,1e-400,0.25\n");
+  RayCsvReader reader(text, "rays.csv", 550.0);
+  RayIn ray;
+  REQUIRE(reader.next(ray));
+  CHECK(ray.x == 1.5);
+  CHECK(ray.y == -2e-3);
+  CHECK(ray.dx == 0.0);
+  CHECK(ray.dy == 0.25);
+  CHECK(error_of("x,y,dx,dy\n1e400,0,0,0\n", 550.0) ==
+        "rays.csv:2: x: 1e400 is out of the range of a double (about 1.8e308)");
+  CHECK(error_of("x,y,dx,dy\n0,-1e999,0,0\n", 550.0) ==
+        "rays.csv:2: y: -1e999 is out of the range of a double (about 1.8e308)");
+  // A decimal comma, a hexadecimal number, spaces and trailing text are not numbers of a ray file.
+  CHECK(error_of("x,y,dx,dy\n0,0,0,0\n\"1,5\",0,0,0\n", 550.0).find("rays.csv:3:") == 0);
+  CHECK(error_of("x,y,dx,dy\n0x10,0,0,0\n", 550.0) == "rays.csv:2: x: not a number: '0x10'");
+  CHECK(error_of("x,y,dx,dy\n1.5mm,0,0,0\n", 550.0) == "rays.csv:2: x: not a number: '1.5mm'");
+  CHECK(error_of("x,y,dx,dy\n0,0,nan,0\n", 550.0) == "rays.csv:2: dx: must be finite, got nan");
+}

@@ -448,6 +448,7 @@ TEST_CASE("polyopt plot and report: bad options get clear errors and write nothi
   const std::string lens = quote(source_path("lenses/singlet.json"));
   struct Case {
     std::string args, error;
+    int status = 1;  // 2: a usage error found by CLI11 before the command runs
   };
   const Case cases[] = {
       {"plot " + lens + " --kind spot -o a.svg",
@@ -463,15 +464,15 @@ TEST_CASE("polyopt plot and report: bad options get clear errors and write nothi
        "polyopt: error: --degree: --kind layout draws the exact tracer only; --degree has no effect on it\n"},
       {"report " + lens + " -o a.txt",
        "polyopt: error: -o: the output of polyopt report is an HTML file (NAME.html), got 'a.txt'\n"},
-      {"report " + lens + " -o a.html --rays 0", "polyopt: error: --rays: must be between 1 and 10000000, got 0\n"},
+      {"report " + lens + " -o a.html --rays 0", "polyopt: error: --rays: Value 0 not in range 1 to 10000000\n", 2},
       {"report " + lens + " -o a.html --degree 0", "--degree"},
   };
   for (const Case& c : cases) {
     TempDir dir;
     const Run r = run_polyopt(dir, c.args);
     INFO(c.args << "\n" << r.err);
-    CHECK(r.status == 1);
-    if (c.error.back() == '\n')
+    CHECK(r.status == c.status);
+    if (c.error.back() == '\n' && c.status == 1)
       CHECK(r.err == c.error);
     else
       CHECK(r.err.find(c.error) != std::string::npos);
