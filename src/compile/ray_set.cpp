@@ -6,6 +6,7 @@
 #include <functional>
 
 #include "compile/compiler.h"
+#include "compile/evaluator.h"
 #include "compile/ray_aiming.h"
 #include "optics/paraxial.h"
 
@@ -182,11 +183,11 @@ Accuracy compare_results(const std::vector<TraceResult>& reference, const std::v
 
 Accuracy cpu_accuracy(const Lens& lens, const CompiledLens& compiled, const RaySet& set) {
   const ExactReference reference = exact_reference(lens, compiled);
-  std::vector<TraceResult> exact, poly;
-  for (const RayIn& r : set.rays) {
-    exact.push_back(trace_exact(reference.lens, r, reference.options));
-    poly.push_back(evaluate_compiled(compiled, r));
-  }
+  std::vector<TraceResult> exact, poly(set.rays.size());
+  for (const RayIn& r : set.rays) exact.push_back(trace_exact(reference.lens, r, reference.options));
+  // The plan's evaluator, not evaluate_compiled (the reference it is tested against): at degree
+  // 11 with the wavelength the reference spends seconds on what the plan does in milliseconds.
+  BatchEvaluator(compiled).evaluate(set.rays.data(), set.rays.size(), poly.data());
   return compare_results(exact, poly, set.field);
 }
 
