@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Installs what polyopt needs to build and test on Debian 12, only when something is missing.
-# Eigen for the fits' least squares, libpng for render's PNG output; clang for the strict C99
-# checks of the C target; librsvg2-bin and chromium for the plot tests (SVG rendering, the HTML
-# report in headless Chromium). Extra Debian packages given as arguments are installed the same
-# way (scripts/fuzz.sh adds clang).
+# The OpenCL C++ bindings (opencl-clhpp-headers) for the device layer; Eigen for the fits' least
+# squares, libpng for render's PNG output; clang for the strict C99 checks of the C target;
+# librsvg2-bin and chromium for the plot tests (SVG rendering, the HTML report in headless
+# Chromium). Extra Debian packages given as arguments are installed the same way
+# (scripts/fuzz.sh adds clang).
 set -euo pipefail
 packages=(cmake g++ make pkg-config libcli11-dev nlohmann-json3-dev libfmt-dev catch2
-          ocl-icd-opencl-dev opencl-headers pocl-opencl-icd libeigen3-dev clang libpng-dev
+          ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers pocl-opencl-icd libeigen3-dev clang libpng-dev
           librsvg2-bin chromium "$@")
 missing=()
 for p in "${packages[@]}"; do

@@ -16,62 +16,50 @@ std::string lower(std::string text) {
   return text;
 }
 
-std::string platform_string(cl_platform_id platform, cl_platform_info what) {
-  std::size_t size = 0;
-  check_cl(clGetPlatformInfo(platform, what, 0, nullptr, &size), "clGetPlatformInfo");
-  std::string text(size, '\0');
-  check_cl(clGetPlatformInfo(platform, what, size, text.data(), nullptr), "clGetPlatformInfo");
+/// Drops the terminating NULs that some implementations count in a string's size.
+std::string trimmed(std::string text) {
   while (!text.empty() && text.back() == '\0') text.pop_back();
   return text;
 }
 
-std::string device_string(cl_device_id device, cl_device_info what) {
-  std::size_t size = 0;
-  check_cl(clGetDeviceInfo(device, what, 0, nullptr, &size), "clGetDeviceInfo");
-  std::string text(size, '\0');
-  check_cl(clGetDeviceInfo(device, what, size, text.data(), nullptr), "clGetDeviceInfo");
-  while (!text.empty() && text.back() == '\0') text.pop_back();
-  return text;
-}
-
-std::vector<cl_platform_id> platforms() {
-  cl_uint count = 0;
-  const cl_int code = clGetPlatformIDs(0, nullptr, &count);
+std::vector<cl::Platform> platforms() {
+  std::vector<cl::Platform> ids;
+  const cl_int code = cl::Platform::get(&ids);
   // The ICD loader reports "no platform" as an error; for us it is an empty list.
-  if (code == -1001 /* CL_PLATFORM_NOT_FOUND_KHR */ || count == 0) return {};
+  if (code == -1001 /* CL_PLATFORM_NOT_FOUND_KHR */) return {};
   check_cl(code, "clGetPlatformIDs");
-  std::vector<cl_platform_id> ids(count);
-  check_cl(clGetPlatformIDs(count, ids.data(), nullptr), "clGetPlatformIDs");
   return ids;
 }
 
-std::vector<cl_device_id> devices(cl_platform_id platform) {
-  cl_uint count = 0;
-  const cl_int code = clGetDeviceIDs(platform, CL_DEVICE_TYPE_ALL, 0, nullptr, &count);
-  if (code == CL_DEVICE_NOT_FOUND || count == 0) return {};
+std::vector<cl::Device> devices(const cl::Platform& platform) {
+  std::vector<cl::Device> ids;
+  const cl_int code = platform.getDevices(CL_DEVICE_TYPE_ALL, &ids);
+  if (code == CL_DEVICE_NOT_FOUND) return {};
   check_cl(code, "clGetDeviceIDs");
-  std::vector<cl_device_id> ids(count);
-  check_cl(clGetDeviceIDs(platform, CL_DEVICE_TYPE_ALL, count, ids.data(), nullptr), "clGetDeviceIDs");
   return ids;
 }
 
-DeviceInfo describe(int platform_index, cl_platform_id platform, int device_index, cl_device_id device) {
+DeviceInfo describe(int platform_index, const cl::Platform& platform, int device_index, const cl::Device& device) {
   DeviceInfo info;
   info.platform = platform_index;
   info.device = device_index;
-  info.platform_name = platform_string(platform, CL_PLATFORM_NAME);
-  info.device_name = device_string(device, CL_DEVICE_NAME);
+  std::string name, extensions;
+  check_cl(platform.getInfo(CL_PLATFORM_NAME, &name), "clGetPlatformInfo");
+  info.platform_name = trimmed(name);
+  check_cl(device.getInfo(CL_DEVICE_NAME, &name), "clGetDeviceInfo");
+  info.device_name = trimmed(name);
   cl_device_type type = 0;
-  check_cl(clGetDeviceInfo(device, CL_DEVICE_TYPE, sizeof(type), &type, nullptr), "clGetDeviceInfo");
+  check_cl(device.getInfo(CL_DEVICE_TYPE, &type), "clGetDeviceInfo");
   info.type = (type & CL_DEVICE_TYPE_CPU)           ? "CPU"
               : (type & CL_DEVICE_TYPE_GPU)         ? "GPU"
               : (type & CL_DEVICE_TYPE_ACCELERATOR) ? "accelerator"
               : (type & CL_DEVICE_TYPE_DEFAULT)     ? "default"
                                                     : "custom";
   // fp64: the 1.2 extension string, or a non-empty double capability set (core since 1.2).
-  const std::string extensions = " " + device_string(device, CL_DEVICE_EXTENSIONS) + " ";
+  check_cl(device.getInfo(CL_DEVICE_EXTENSIONS, &extensions), "clGetDeviceInfo");
+  extensions = " " + trimmed(extensions) + " ";
   cl_device_fp_config fp64_config = 0;
-  const cl_int code = clGetDeviceInfo(device, CL_DEVICE_DOUBLE_FP_CONFIG, sizeof(fp64_config), &fp64_config, nullptr);
+  const cl_int code = device.getInfo(CL_DEVICE_DOUBLE_FP_CONFIG, &fp64_config);
   info.fp64 = extensions.find(" cl_khr_fp64 ") != std::string::npos || (code == CL_SUCCESS && fp64_config != 0);
   return info;
 }
@@ -225,34 +213,7 @@ DeviceTimings& DeviceTimings::operator+=(const DeviceTimings& other) {
   return *this;
 }
 
-// ---- DeviceBuffer, Kernel -------------------------------------------------------------------
-
-DeviceBuffer& DeviceBuffer::operator=(DeviceBuffer&& other) noexcept {
-  if (this != &other) {
-    if (mem_) clReleaseMemObject(mem_);
-    mem_ = std::exchange(other.mem_, nullptr);
-    bytes_ = std::exchange(other.bytes_, 0);
-  }
-  return *this;
-}
-
-DeviceBuffer::~DeviceBuffer() {
-  if (mem_) clReleaseMemObject(mem_);
-}
-
-Kernel& Kernel::operator=(Kernel&& other) noexcept {
-  if (this != &other) {
-    if (kernel_) clReleaseKernel(kernel_);
-    kernel_ = std::exchange(other.kernel_, nullptr);
-    name_ = std::move(other.name_);
-    build_ms_ = other.build_ms_;
-  }
-  return *this;
-}
-
-Kernel::~Kernel() {
-  if (kernel_) clReleaseKernel(kernel_);
-}
+// ---- Kernel ----------------------------------------------------------------------------------
 
 void Kernel::set_arg(unsigned index, const DeviceBuffer& buffer) {
   const cl_mem mem = buffer.get();
@@ -260,7 +221,7 @@ void Kernel::set_arg(unsigned index, const DeviceBuffer& buffer) {
 }
 
 void Kernel::set_arg_bytes(unsigned index, std::size_t size, const void* value) {
-  const cl_int code = clSetKernelArg(kernel_, index, size, value);
+  const cl_int code = kernel_.setArg(index, size, value);
   if (code != CL_SUCCESS)
     throw Error("opencl", "clSetKernelArg(" + name_ + ", argument " + std::to_string(index) +
                               "): " + cl_error_name(code) + " (" + std::to_string(code) + ")");
@@ -270,28 +231,16 @@ void Kernel::set_arg_bytes(unsigned index, std::size_t size, const void* value) 
 
 OpenCLContext::OpenCLContext(const std::string& selector) {
   info_ = select_device(selector, list_devices());
-  const auto platform_ids = platforms();
-  const cl_platform_id platform = platform_ids.at(static_cast<std::size_t>(info_.platform));
+  const cl::Platform platform = platforms().at(static_cast<std::size_t>(info_.platform));
   device_ = devices(platform).at(static_cast<std::size_t>(info_.device));
 
-  const cl_context_properties properties[] = {CL_CONTEXT_PLATFORM, reinterpret_cast<cl_context_properties>(platform),
+  const cl_context_properties properties[] = {CL_CONTEXT_PLATFORM, reinterpret_cast<cl_context_properties>(platform()),
                                               0};
   cl_int code = CL_SUCCESS;
-  context_ = clCreateContext(properties, 1, &device_, nullptr, nullptr, &code);
+  context_ = cl::Context(device_, properties, nullptr, nullptr, &code);
   check_cl(code, "clCreateContext");
-  // clCreateCommandQueue is the 1.2 entry point (deprecated, still exported, in 2.0+).
-  queue_ = clCreateCommandQueue(context_, device_, CL_QUEUE_PROFILING_ENABLE, &code);
-  if (code != CL_SUCCESS) {
-    clReleaseContext(context_);
-    check_cl(code, "clCreateCommandQueue");
-  }
-}
-
-OpenCLContext::~OpenCLContext() {
-  // No clFinish: after a timeout it could wait forever; the release calls do not block on it.
-  for (auto& entry : programs_) clReleaseProgram(entry.second);
-  if (queue_) clReleaseCommandQueue(queue_);
-  if (context_) clReleaseContext(context_);
+  queue_ = cl::CommandQueue(context_, device_, CL_QUEUE_PROFILING_ENABLE, &code);
+  check_cl(code, "clCreateCommandQueue");
 }
 
 Kernel OpenCLContext::kernel(std::string_view source, const std::string& options, const std::string& name) {
@@ -300,41 +249,33 @@ Kernel OpenCLContext::kernel(std::string_view source, const std::string& options
   auto found = programs_.find(key);
   if (found == programs_.end()) {
     const auto start = std::chrono::steady_clock::now();
-    const char* text = source.data();
-    const std::size_t length = source.size();
     cl_int code = CL_SUCCESS;
-    cl_program program = clCreateProgramWithSource(context_, 1, &text, &length, &code);
+    cl::Program program(context_, key.second, false, &code);
     check_cl(code, "clCreateProgramWithSource");
-    code = clBuildProgram(program, 1, &device_, options.c_str(), nullptr, nullptr);
+    code = program.build(device_, options.c_str());
     if (code != CL_SUCCESS) {
-      std::string log;
-      std::size_t size = 0;
-      if (clGetProgramBuildInfo(program, device_, CL_PROGRAM_BUILD_LOG, 0, nullptr, &size) == CL_SUCCESS) {
-        log.resize(size);
-        clGetProgramBuildInfo(program, device_, CL_PROGRAM_BUILD_LOG, size, log.data(), nullptr);
-        while (!log.empty() && (log.back() == '\0' || log.back() == '\n')) log.pop_back();
-      }
-      clReleaseProgram(program);
+      cl_int log_code = CL_SUCCESS;
+      std::string log = trimmed(program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device_, &log_code));
+      while (!log.empty() && log.back() == '\n') log.pop_back();
       throw Error("opencl", std::string("clBuildProgram: ") + cl_error_name(code) + " (" + std::to_string(code) +
                                 ") building kernel " + name + " with options \"" + options + "\" on " +
                                 info_.device_name + "; build log:\n" + log);
     }
     build_ms = elapsed_ms(start);
-    found = programs_.emplace(std::move(key), program).first;
+    found = programs_.emplace(std::move(key), std::move(program)).first;
   }
   cl_int code = CL_SUCCESS;
-  cl_kernel handle = clCreateKernel(found->second, name.c_str(), &code);
+  cl::Kernel handle(found->second, name.c_str(), &code);
   if (code != CL_SUCCESS)
     throw Error("opencl", "clCreateKernel(" + name + "): " + cl_error_name(code) + " (" + std::to_string(code) + ")");
-  return Kernel(handle, name, build_ms);
+  return Kernel(std::move(handle), name, build_ms);
 }
 
 DeviceBuffer OpenCLContext::create_buffer(std::size_t bytes, cl_mem_flags flags) {
   cl_int code = CL_SUCCESS;
-  const std::size_t size = std::max<std::size_t>(bytes, 1);
-  cl_mem mem = clCreateBuffer(context_, flags, size, nullptr, &code);
+  cl::Buffer buffer(context_, flags, std::max<std::size_t>(bytes, 1), nullptr, &code);
   check_cl(code, "clCreateBuffer");
-  return DeviceBuffer(mem, bytes);
+  return DeviceBuffer(std::move(buffer), bytes);
 }
 
 DeviceBuffer OpenCLContext::upload(const void* data, std::size_t bytes, DeviceTimings* timings) {
@@ -346,46 +287,39 @@ DeviceBuffer OpenCLContext::upload(const void* data, std::size_t bytes, DeviceTi
 
 double OpenCLContext::write(const DeviceBuffer& buffer, const void* data, std::size_t bytes) {
   if (bytes == 0) return 0;
-  cl_event event = nullptr;
-  check_cl(clEnqueueWriteBuffer(queue_, buffer.get(), CL_FALSE, 0, bytes, data, 0, nullptr, &event),
+  cl::Event event;
+  check_cl(queue_.enqueueWriteBuffer(buffer.buffer(), CL_FALSE, 0, bytes, data, nullptr, &event),
            "clEnqueueWriteBuffer");
   return wait(event, "clEnqueueWriteBuffer");
 }
 
 double OpenCLContext::read(const DeviceBuffer& buffer, void* data, std::size_t bytes) {
   if (bytes == 0) return 0;
-  cl_event event = nullptr;
-  check_cl(clEnqueueReadBuffer(queue_, buffer.get(), CL_FALSE, 0, bytes, data, 0, nullptr, &event),
-           "clEnqueueReadBuffer");
+  cl::Event event;
+  check_cl(queue_.enqueueReadBuffer(buffer.buffer(), CL_FALSE, 0, bytes, data, nullptr, &event), "clEnqueueReadBuffer");
   return wait(event, "clEnqueueReadBuffer");
 }
 
 double OpenCLContext::run(const Kernel& kernel, std::size_t global_size, std::size_t local_size) {
   if (global_size == 0) return 0;
-  cl_event event = nullptr;
-  const cl_int code = clEnqueueNDRangeKernel(queue_, kernel.get(), 1, nullptr, &global_size,
-                                             local_size ? &local_size : nullptr, 0, nullptr, &event);
+  cl::Event event;
+  const cl_int code =
+      queue_.enqueueNDRangeKernel(kernel.kernel(), cl::NullRange, cl::NDRange(global_size),
+                                  local_size ? cl::NDRange(local_size) : cl::NullRange, nullptr, &event);
   if (code != CL_SUCCESS)
     throw Error("opencl", "clEnqueueNDRangeKernel(" + kernel.name() + "): " + cl_error_name(code) + " (" +
                               std::to_string(code) + ")");
   return wait(event, "kernel run");
 }
 
-double OpenCLContext::wait(cl_event event, const char* what) {
-  // Release the event on every path out.
-  struct Release {
-    cl_event event;
-    ~Release() { clReleaseEvent(event); }
-  } release{event};
-
-  check_cl(clFlush(queue_), "clFlush");
+double OpenCLContext::wait(const cl::Event& event, const char* what) {
+  check_cl(queue_.flush(), "clFlush");
   const auto start = std::chrono::steady_clock::now();
   const auto deadline = start + timeout_;
   auto pause = std::chrono::microseconds(20);
   for (;;) {
     cl_int status = CL_QUEUED;
-    check_cl(clGetEventInfo(event, CL_EVENT_COMMAND_EXECUTION_STATUS, sizeof(status), &status, nullptr),
-             "clGetEventInfo");
+    check_cl(event.getInfo(CL_EVENT_COMMAND_EXECUTION_STATUS, &status), "clGetEventInfo");
     if (status == CL_COMPLETE) break;
     if (status < 0)
       throw Error("opencl", std::string(what) + " failed on " + info_.device_name + ": " + cl_error_name(status) +
@@ -397,9 +331,8 @@ double OpenCLContext::wait(cl_event event, const char* what) {
     pause = std::min(pause * 2, std::chrono::microseconds(5000));
   }
   cl_ulong begin = 0, end = 0;
-  if (clGetEventProfilingInfo(event, CL_PROFILING_COMMAND_START, sizeof(begin), &begin, nullptr) == CL_SUCCESS &&
-      clGetEventProfilingInfo(event, CL_PROFILING_COMMAND_END, sizeof(end), &end, nullptr) == CL_SUCCESS &&
-      end >= begin)
+  if (event.getProfilingInfo(CL_PROFILING_COMMAND_START, &begin) == CL_SUCCESS &&
+      event.getProfilingInfo(CL_PROFILING_COMMAND_END, &end) == CL_SUCCESS && end >= begin)
     return static_cast<double>(end - begin) * 1e-6;
   return elapsed_ms(start);  // no profiling information: the wall time of the wait
 }

@@ -1,4 +1,5 @@
-// A small RAII layer over the OpenCL 1.2 C API (through the ICD loader).
+// polyopt's layer over OpenCL 1.2: the OpenCL C++ bindings (CL/opencl.hpp, Debian
+// opencl-clhpp-headers) own the objects; this adds what they lack.
 //
 // Every OpenCL error becomes a polyopt::Error naming the call and the error code
 // ("clBuildProgram: CL_BUILD_PROGRAM_FAILURE (-11)"); a failed build carries the build log.
@@ -9,7 +10,15 @@
 // An OpenCLContext is not thread-safe: use one per thread.
 #pragma once
 
-#include <CL/cl.h>
+// The bindings for the OpenCL 1.2 API that PoCL and every ICD offer; errors come back as codes
+// (no CL_HPP_ENABLE_EXCEPTIONS), which check_cl turns into polyopt::Error.
+#ifndef CL_HPP_TARGET_OPENCL_VERSION
+#define CL_HPP_TARGET_OPENCL_VERSION 120
+#endif
+#ifndef CL_HPP_MINIMUM_OPENCL_VERSION
+#define CL_HPP_MINIMUM_OPENCL_VERSION 120
+#endif
+#include <CL/opencl.hpp>
 
 #include <chrono>
 #include <cstddef>
@@ -51,36 +60,35 @@ struct DeviceTimings {
   DeviceTimings& operator+=(const DeviceTimings& other);
 };
 
-/// An OpenCL memory object; moves, releases on destruction.
+/// An OpenCL memory object with its size; moves (the bindings release it).
 class DeviceBuffer {
  public:
   DeviceBuffer() = default;
-  DeviceBuffer(cl_mem mem, std::size_t bytes) : mem_(mem), bytes_(bytes) {}
-  DeviceBuffer(DeviceBuffer&& other) noexcept { *this = std::move(other); }
-  DeviceBuffer& operator=(DeviceBuffer&& other) noexcept;
+  DeviceBuffer(cl::Buffer buffer, std::size_t bytes) : buffer_(std::move(buffer)), bytes_(bytes) {}
+  DeviceBuffer(DeviceBuffer&&) noexcept = default;
+  DeviceBuffer& operator=(DeviceBuffer&&) noexcept = default;
   DeviceBuffer(const DeviceBuffer&) = delete;
   DeviceBuffer& operator=(const DeviceBuffer&) = delete;
-  ~DeviceBuffer();
 
-  cl_mem get() const { return mem_; }
+  const cl::Buffer& buffer() const { return buffer_; }
+  cl_mem get() const { return buffer_(); }
   std::size_t bytes() const { return bytes_; }
 
  private:
-  cl_mem mem_ = nullptr;
+  cl::Buffer buffer_;
   std::size_t bytes_ = 0;
 };
 
-/// A kernel of a built program; moves, releases on destruction.
+/// A kernel of a built program, with its name for error messages; moves (the bindings release it).
 class Kernel {
  public:
   Kernel() = default;
-  Kernel(cl_kernel kernel, std::string name, double build_ms)
-      : kernel_(kernel), name_(std::move(name)), build_ms_(build_ms) {}
-  Kernel(Kernel&& other) noexcept { *this = std::move(other); }
-  Kernel& operator=(Kernel&& other) noexcept;
+  Kernel(cl::Kernel kernel, std::string name, double build_ms)
+      : kernel_(std::move(kernel)), name_(std::move(name)), build_ms_(build_ms) {}
+  Kernel(Kernel&&) noexcept = default;
+  Kernel& operator=(Kernel&&) noexcept = default;
   Kernel(const Kernel&) = delete;
   Kernel& operator=(const Kernel&) = delete;
-  ~Kernel();
 
   /// Binds a buffer or a scalar (int, float, double, ... exactly the type the kernel declares).
   void set_arg(unsigned index, const DeviceBuffer& buffer);
@@ -96,14 +104,15 @@ class Kernel {
     (set_arg(index++, args), ...);
   }
 
-  cl_kernel get() const { return kernel_; }
+  const cl::Kernel& kernel() const { return kernel_; }
+  cl_kernel get() const { return kernel_(); }
   const std::string& name() const { return name_; }
   /// Time spent building its program when the kernel was made (0 when the program was cached).
   double build_ms() const { return build_ms_; }
 
  private:
   void set_arg_bytes(unsigned index, std::size_t size, const void* value);
-  cl_kernel kernel_ = nullptr;
+  cl::Kernel kernel_;
   std::string name_;
   double build_ms_ = 0;
 };
@@ -115,13 +124,12 @@ class OpenCLContext {
   /// else the first device; "P:D" = platform and device indices; otherwise a case-insensitive
   /// substring of the device or platform name. Throws Error listing the devices when none fits.
   explicit OpenCLContext(const std::string& selector = "");
-  ~OpenCLContext();
   OpenCLContext(const OpenCLContext&) = delete;
   OpenCLContext& operator=(const OpenCLContext&) = delete;
 
   const DeviceInfo& info() const { return info_; }
-  cl_context context() const { return context_; }
-  cl_command_queue queue() const { return queue_; }
+  const cl::Context& context() const { return context_; }
+  const cl::CommandQueue& queue() const { return queue_; }
 
   /// The longest a single command may take before an Error is thrown.
   std::chrono::milliseconds timeout() const { return timeout_; }
@@ -157,15 +165,18 @@ class OpenCLContext {
   double run(const Kernel& kernel, std::size_t global_size, std::size_t local_size = 0);
 
  private:
-  // Waits for `event` (and releases it) with the deadline; returns its profiled duration in ms.
-  double wait(cl_event event, const char* what);
+  // Waits for `event` with the deadline (the bindings' wait has none); returns its profiled
+  // duration in ms.
+  double wait(const cl::Event& event, const char* what);
 
+  // Destroyed in reverse order: programs, then the queue, then the context. No clFinish on the
+  // way out: after a timeout it could wait forever; releasing does not block on the work.
   DeviceInfo info_;
-  cl_device_id device_ = nullptr;
-  cl_context context_ = nullptr;
-  cl_command_queue queue_ = nullptr;
+  cl::Device device_;
+  cl::Context context_;
+  cl::CommandQueue queue_;
   std::chrono::milliseconds timeout_{120000};
-  std::map<std::pair<std::string, std::string>, cl_program> programs_;  // (options, source)
+  std::map<std::pair<std::string, std::string>, cl::Program> programs_;  // (options, source)
 };
 
 }  // namespace polyopt
