@@ -28,7 +28,7 @@
 typedef REAL real;
 
 // Record sizes and offsets (docs/device-layout.md).
-#define SURFACE_REALS 40
+#define SURFACE_REALS 41
 #define RAY_IN_REALS 5
 #define RAY_OUT_REALS 8
 #define S_CURVATURE 0
@@ -43,6 +43,7 @@ typedef REAL real;
 #define S_FORMULA 16
 #define S_N_COEFFICIENTS 17
 #define S_COEFFICIENTS 18
+#define S_OBSCURATION 40
 #define MAX_ASPHERIC 8
 #define MAX_COEFFICIENTS 22
 
@@ -154,6 +155,7 @@ __kernel void trace_exact(__global const real* surfaces, int n_surfaces, real im
     const real c = s[S_CURVATURE];
     const real k = s[S_CONIC];
     const real semi_diameter = s[S_SEMI_DIAMETER];
+    const real obscuration = s[S_OBSCURATION];
     const int profile = (int)s[S_PROFILE];
     const bool reflect = s[S_REFLECT] != R(0.0);
     const bool stop = s[S_STOP] != R(0.0);
@@ -211,8 +213,10 @@ __kernel void trace_exact(__global const real* surfaces, int n_surfaces, real im
     }
     const real px = x + t * dx, py = y + t * dy, pz = t * dz;
 
-    // The rim (or the stop) at the real intersection point; a point exactly on it passes.
-    if (px * px + py * py > semi_diameter * semi_diameter) {
+    // The rim (or the stop) at the real intersection point, and the central obscuration inside
+    // it, reported as the rim is; a point exactly on either edge passes.
+    const real r2 = px * px + py * py;
+    if (r2 > semi_diameter * semi_diameter || r2 < obscuration * obscuration) {
       write_blocked(out, stop ? REASON_STOP : REASON_RIM, i);
       return;
     }

@@ -39,7 +39,8 @@
 #define POLYOPT_BLOB_DEF extern
 #endif
 
-#define POLYOPT_BLOB_VERSION 3u
+#define POLYOPT_BLOB_VERSION 4u
+#define POLYOPT_BLOB_OLDEST_VERSION 3u /* version 3 is version 4 without obscurations: still read */
 #define POLYOPT_BLOB_BYTE_ORDER_MARK 0x01020304u
 #define POLYOPT_BLOB_HEADER_SIZE 68u  /* fixed header, before the name */
 #define POLYOPT_BLOB_CHECKSUM_SIZE 8u /* FNV-1a 64 at the end */
@@ -49,7 +50,8 @@
 #define POLYOPT_BLOB_FLAG_FITTED 0x4u      /* fitted polynomials: the domain follows the apertures */
 #define POLYOPT_BLOB_FLAG_PUPIL_ANGLE 0x8u /* polynomials of the pupil and angle variables: z follows */
 #define POLYOPT_BLOB_APERTURE_FLAG_STOP 0x1u
-#define POLYOPT_BLOB_MESSAGE_SIZE 256 /* enough for every message */
+#define POLYOPT_BLOB_APERTURE_FLAG_OBSCURED 0x2u /* version 4: the obscuration's radius follows the radius */
+#define POLYOPT_BLOB_MESSAGE_SIZE 256            /* enough for every message */
 
 #ifdef __cplusplus
 extern "C" {
@@ -75,12 +77,14 @@ typedef struct polyopt_blob_poly {
   const uint8_t* exponents;
 } polyopt_blob_poly;
 
-/* One aperture test: the ray's position (x, y) on a surface must satisfy x^2 + y^2 <= radius^2. */
+/* One aperture test: the ray's position (x, y) on a surface must satisfy x^2 + y^2 <= radius^2
+ * and, where the surface has a central obscuration (obscuration > 0), x^2 + y^2 >= obscuration^2. */
 typedef struct polyopt_blob_aperture {
   uint32_t surface; /* index in the prescription (in traced order) */
   int stop;         /* 1: the aperture stop, 0: a rim */
   double radius;    /* mm, > 0 */
   polyopt_blob_poly x, y;
+  double obscuration; /* mm, radius of the central opaque disc, 0 <= obscuration < radius; 0 = none */
 } polyopt_blob_aperture;
 
 typedef struct polyopt_blob {
@@ -185,6 +189,7 @@ typedef struct polyopt_blob__reader {
   int num_vars, degree;
   int fitted;      /* the domain follows the apertures */
   int pupil_angle; /* the pupil distance follows the domain */
+  uint32_t version;
   int fill;
   char* message;
   size_t message_size;
@@ -340,8 +345,8 @@ static int polyopt_blob__read_content(polyopt_blob__reader* r, polyopt_blob* blo
 
   for (a = 0; a < num_apertures; ++a) {
     char what[48];
-    uint32_t surface = 0, flags = 0;
-    double radius = 0;
+    uint32_t surface = 0, flags = 0, known_flags;
+    double radius = 0, obscuration = 0;
     polyopt_blob_aperture scratch;
     polyopt_blob_aperture* ap = r->fill ? &apertures[a] : &scratch;
     snprintf(what, sizeof what, "aperture %lu", (unsigned long)a);
@@ -351,15 +356,24 @@ static int polyopt_blob__read_content(polyopt_blob__reader* r, polyopt_blob* blo
     if (surface > 0x7fffffffu)
       return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%s: surface index %lu is out of range", what,
                                 (unsigned long)surface);
-    if ((flags & ~POLYOPT_BLOB_APERTURE_FLAG_STOP) != 0)
-      return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%s: unknown flags 0x%lx (stop 0x1)", what,
-                                (unsigned long)flags);
+    known_flags = POLYOPT_BLOB_APERTURE_FLAG_STOP | (r->version >= 4u ? POLYOPT_BLOB_APERTURE_FLAG_OBSCURED : 0u);
+    if ((flags & ~known_flags) != 0)
+      return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%s: unknown flags 0x%lx (%s)", what, (unsigned long)flags,
+                                r->version >= 4u ? "stop 0x1, obscured 0x2" : "stop 0x1");
     if (!(isfinite(radius) && radius > 0))
       return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%s: radius %g mm is not positive and finite", what,
                                 radius);
+    if (flags & POLYOPT_BLOB_APERTURE_FLAG_OBSCURED) {
+      if ((status = polyopt_blob__read_f64(r, what, &obscuration)) != POLYOPT_BLOB_OK) return status;
+      if (!(isfinite(obscuration) && obscuration > 0 && obscuration < radius))
+        return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT,
+                                  "%s: obscuration %g mm is not positive and below the radius %g mm", what, obscuration,
+                                  radius);
+    }
     ap->surface = surface;
     ap->stop = (flags & POLYOPT_BLOB_APERTURE_FLAG_STOP) != 0;
     ap->radius = radius;
+    ap->obscuration = obscuration;
     snprintf(what, sizeof what, "aperture %lu x", (unsigned long)a);
     if ((status = polyopt_blob__read_poly(r, what, &ap->x)) != POLYOPT_BLOB_OK) return status;
     snprintf(what, sizeof what, "aperture %lu y", (unsigned long)a);
@@ -428,10 +442,11 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
     return polyopt_blob__fail(&r, POLYOPT_BLOB_TRUNCATED, "truncated: expected at least 24 bytes, got %lu",
                               (unsigned long)size);
   version = polyopt_blob__u32(p + 8);
-  if (version != POLYOPT_BLOB_VERSION)
+  if (version < POLYOPT_BLOB_OLDEST_VERSION || version > POLYOPT_BLOB_VERSION)
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_VERSION,
-                              "blob format version %lu is not supported (this polyopt reads version %u)",
-                              (unsigned long)version, POLYOPT_BLOB_VERSION);
+                              "blob format version %lu is not supported (this polyopt reads versions %u and %u)",
+                              (unsigned long)version, POLYOPT_BLOB_OLDEST_VERSION, POLYOPT_BLOB_VERSION);
+  r.version = version;
   mark = polyopt_blob__u32(p + 12);
   if (mark != POLYOPT_BLOB_BYTE_ORDER_MARK)
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_BYTE_ORDER,
@@ -587,12 +602,15 @@ POLYOPT_BLOB_DEF int polyopt_blob_eval(const polyopt_blob* blob, const double in
   if (!(in[2] * in[2] + in[3] * in[3] < 1.0)) goto blocked;
   polyopt_blob__variables(blob, in, x);
 
-  /* Each aperture: the position on its surface within the radius (a NaN fails too). */
+  /* Each aperture: the position on its surface within the radius and outside the central
+   * obscuration, where there is one (a NaN fails too). */
   for (a = 0; a < blob->num_apertures; ++a) {
     const polyopt_blob_aperture* ap = &blob->apertures[a];
     double px = polyopt_blob_poly_eval(&ap->x, blob->num_vars, x);
     double py = polyopt_blob_poly_eval(&ap->y, blob->num_vars, x);
-    if (!(px * px + py * py <= ap->radius * ap->radius)) goto blocked;
+    double r2 = px * px + py * py;
+    if (!(r2 <= ap->radius * ap->radius)) goto blocked;
+    if (ap->obscuration > 0 && !(r2 >= ap->obscuration * ap->obscuration)) goto blocked;
   }
 
   for (i = 0; i < 4; ++i) {

@@ -39,8 +39,11 @@ struct PrintCommand final : Command {
     }
     print_sparse("transmittance", c.modulation);
     for (const auto& a : c.apertures) {
-      const std::string label = a.stop ? fmt::format("stop (surface {}, radius {} mm)", a.surface, a.radius)
-                                       : fmt::format("rim of surface {} (radius {} mm)", a.surface, a.radius);
+      const std::string obscuration =
+          a.obscuration > 0 ? fmt::format(", central obscuration {} mm", a.obscuration) : std::string();
+      const std::string label =
+          a.stop ? fmt::format("stop (surface {}, radius {} mm{})", a.surface, a.radius, obscuration)
+                 : fmt::format("rim of surface {} (radius {} mm{})", a.surface, a.radius, obscuration);
       print_sparse((label + ": x").c_str(), a.x);
       print_sparse((label + ": y").c_str(), a.y);
     }

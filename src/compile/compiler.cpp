@@ -92,6 +92,7 @@ CompiledLens compile_with(const Lens& traced, const CompileOptions& options, dou
       a.surface = static_cast<int>(i - first_aperture);
       a.stop = i == stop_index;
       a.radius = traced.surfaces[i].semi_diameter;
+      a.obscuration = traced.surfaces[i].obscuration;
       a.x = SparsePoly::from(hit_x);
       a.y = SparsePoly::from(hit_y);
       out.apertures.push_back(std::move(a));
@@ -209,7 +210,7 @@ TraceResult evaluate_compiled(const CompiledLens& c, const RayIn& ray) {
   c.input.apply(x);
   for (const Aperture& a : c.apertures) {
     const double ax = a.x.evaluate(x), ay = a.y.evaluate(x);
-    if (!(ax * ax + ay * ay <= a.radius * a.radius)) {
+    if (!a.passes(ax * ax + ay * ay)) {
       out.reason = a.stop ? BlockReason::stop : BlockReason::rim;
       out.surface = a.surface;
       return out;

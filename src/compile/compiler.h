@@ -6,7 +6,8 @@
 //  - modulation: M_F of the supplement's equation (6), the product of the Fresnel
 //    transmittances (times the Lambertian cosine at the image plane with lambert);
 //  - apertures: for every rim and the stop, the ray's position where it meets that surface, so
-//    each ray is tested per aperture at evaluation time (the supplement's M_1 and M_4).
+//    each ray is tested per aperture at evaluation time (the supplement's M_1 and M_4); a central
+//    obscuration is a second, inner test on the same position polynomials.
 #pragma once
 
 #include <array>
@@ -116,11 +117,19 @@ struct FitSummary {
   bool symmetric = false;       ///< fitted in the rotationally symmetric form
 };
 
+/// One aperture test: the ray's position (x, y) on a surface, r^2 = x^2 + y^2, passes when
+/// obscuration^2 <= r^2 <= radius^2 (the outer test is the rim, the inner one the central
+/// obscuration, tested only where there is one; NaN fails).
 struct Aperture {
-  int surface = 0;    ///< index in the prescription (the traced order: reversed with reverse)
-  bool stop = false;  ///< the aperture stop, otherwise a rim
-  double radius = 0;  ///< mm
-  SparsePoly x, y;    ///< position on the surface as functions of the input ray
+  int surface = 0;         ///< index in the prescription (the traced order: reversed with reverse)
+  bool stop = false;       ///< the aperture stop, otherwise a rim
+  double radius = 0;       ///< mm
+  double obscuration = 0;  ///< mm, radius of the central opaque disc; 0 = none
+  SparsePoly x, y;         ///< position on the surface as functions of the input ray
+  /// Whether a ray at squared radius `r2` on the surface passes this aperture.
+  bool passes(double r2) const {
+    return r2 <= radius * radius && (obscuration == 0 || r2 >= obscuration * obscuration);
+  }
 };
 
 struct CompiledLens {

@@ -154,6 +154,7 @@ EvalPlan make_eval_plan(const CompiledLens& lens, bool use_symmetry) {
     ap.surface = lens.apertures[a].surface;
     ap.stop = lens.apertures[a].stop;
     ap.radius = lens.apertures[a].radius;
+    ap.obscuration = lens.apertures[a].obscuration;
     ap.a = make_sum(*aperture_polys[a].first, slot_of);
     ap.b = make_sum(*aperture_polys[a].second, slot_of);
     plan.apertures.push_back(std::move(ap));

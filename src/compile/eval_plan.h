@@ -6,7 +6,8 @@
 // its invariants rho, mu, nu[, dl], compile/symmetric_form.h), and every later slot a product
 // parent * variable of an earlier one: each monomial any polynomial needs is computed once and
 // shared. The products the aperture tests need come first, so a generated kernel can test the
-// apertures before it computes the rest. Then the aperture tests in order (|position|^2 <= r^2),
+// apertures before it computes the rest. Then the aperture tests in order (|position|^2 <= r^2,
+// and >= the obscuration's radius^2 where the surface has one),
 // the four outputs and the transmittance.
 #pragma once
 
@@ -35,6 +36,7 @@ struct PlanAperture {
   int surface = 0;
   bool stop = false;
   double radius = 0;
+  double obscuration = 0;  ///< mm; > 0: also |position|^2 >= obscuration^2 (Aperture::passes)
   /// The position on the surface: (a, b) = (x, y); symmetric: a (x, y) + b (dx, dy), so that
   /// |position|^2 = a^2 rho + 2 a b nu + b^2 mu.
   PlanSum a, b;

@@ -11,7 +11,10 @@ constexpr std::size_t kBlock = 8;
 }  // namespace
 
 BatchEvaluator::BatchEvaluator(const CompiledLens& c) : plan_(make_eval_plan(c)) {
-  for (const PlanAperture& a : plan_.apertures) radius2_.push_back(a.radius * a.radius);
+  for (const PlanAperture& a : plan_.apertures) {
+    radius2_.push_back(a.radius * a.radius);
+    obscuration2_.push_back(a.obscuration * a.obscuration);
+  }
 }
 
 void BatchEvaluator::evaluate(const RayIn* rays, std::size_t n, TraceResult* out) const {
@@ -35,6 +38,7 @@ void evaluate_batch(const BatchEvaluator& e, const RayIn* rays, std::size_t n, T
   const EvalPlan& plan = e.plan_;
   const auto& monomials = plan.monomials;
   const auto& radius2_ = e.radius2_;
+  const auto& obscuration2_ = e.obscuration2_;
   const int num_vars_ = plan.num_vars;
   const double lambda0_ = plan.lambda0;
   const bool symmetric = plan.symmetric;
@@ -107,8 +111,10 @@ void evaluate_batch(const BatchEvaluator& e, const RayIn* rays, std::size_t n, T
       // Generic: |(ax, ay)|^2. Symmetric: |A (x, y) + B (dx, dy)|^2 = A^2 rho + 2 A B nu + B^2 mu.
       const Lanes r2 =
           symmetric ? ax * ax * m[1] + 2.0 * ax * value * m[3] + value * value * m[2] : ax * ax + value * value;
+      // The obscuration's test only where there is one: a symmetric r2 may round below 0 on axis.
+      const bool obscured = obscuration2_[a] > 0;
       for (std::size_t l = 0; l < kBlock; ++l)
-        if (reason[l] == BlockReason::none && !(r2[l] <= radius2_[a])) {
+        if (reason[l] == BlockReason::none && !(r2[l] <= radius2_[a] && (!obscured || r2[l] >= obscuration2_[a]))) {
           reason[l] = ap.stop ? BlockReason::stop : BlockReason::rim;
           surface[l] = ap.surface;
         }

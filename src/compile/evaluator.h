@@ -25,6 +25,7 @@ class BatchEvaluator {
   friend void evaluate_batch(const BatchEvaluator& e, const RayIn* rays, std::size_t n, TraceResult* out);
   EvalPlan plan_;
   std::vector<double> radius2_;
+  std::vector<double> obscuration2_;  ///< 0 where an aperture has no obscuration
 };
 
 }  // namespace polyopt

@@ -127,7 +127,8 @@ std::array<double, 2> wavelength_range(const Lens& lens) {
 }
 
 /// Traces a training ray once, rims ignored, so that its path through every surface it reaches
-/// is known; it passes where the exact tracer with rims would pass it: every hit within its rim.
+/// is known; it passes where the exact tracer with rims would pass it: every hit within its rim and
+/// outside its central obscuration.
 TrainingRay trace_training_ray(const Lens& traced, const RayIn& ray, double image_distance, bool lambert,
                                double lambda0, const InputVariables& input) {
   TrainingRay t;
@@ -141,7 +142,8 @@ TrainingRay trace_training_ray(const Lens& traced, const RayIn& ray, double imag
   const TraceResult r = trace_exact(traced, ray, o);
   t.passes = r.valid();
   for (std::size_t i = 0; i < traced.surfaces.size() && t.passes; ++i)
-    t.passes = traced.surfaces[i].within_rim(t.hits[i][0], t.hits[i][1]);
+    t.passes = traced.surfaces[i].within_rim(t.hits[i][0], t.hits[i][1]) &&
+               !traced.surfaces[i].obscured(t.hits[i][0], t.hits[i][1]);
   if (t.passes) {
     t.out = {r.x, r.y, r.dx, r.dy};
     t.transmittance = r.transmittance;
@@ -566,13 +568,18 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
     a.surface = static_cast<int>(i - first_aperture);
     a.stop = i == stop_index;
     a.radius = traced.surfaces[i].semi_diameter;
+    a.obscuration = traced.surfaces[i].obscuration;
     out.apertures.push_back(std::move(a));
+    // The same position system serves the rim and the obscuration: the rays that hit the disc
+    // train it too, and only those well inside the disc stop reaching the next surfaces.
+    const double inner = 0.95 * traced.surfaces[i].obscuration;
     std::vector<std::size_t> rows, next;
     for (std::size_t r : reaching) {
       const auto& h = rays[r].hits[i];
       if (!std::isfinite(h[0]) || !std::isfinite(h[1])) continue;
       rows.push_back(r);
-      if (h[0] * h[0] + h[1] * h[1] <= std::pow(1.05 * traced.surfaces[i].semi_diameter, 2)) next.push_back(r);
+      const double r2 = h[0] * h[0] + h[1] * h[1];
+      if (r2 <= std::pow(1.05 * traced.surfaces[i].semi_diameter, 2) && r2 >= inner * inner) next.push_back(r);
     }
     // A rim test needs less than the image: a few thousand rays determine it (evenly thinned, so
     // the same seed gives the same rows).

@@ -40,7 +40,8 @@ std::string unit_of(const std::string& key) {
     const std::string s = suffix;
     return key.size() >= s.size() && key.compare(key.size() - s.size(), s.size(), s) == 0;
   };
-  if (ends_with("_mm") || key == "radius" || key == "thickness" || key == "semi_diameter") return " mm";
+  if (ends_with("_mm") || key == "radius" || key == "thickness" || key == "semi_diameter" || key == "obscuration")
+    return " mm";
   if (ends_with("_nm")) return " nm";
   return "";
 }
@@ -172,8 +173,8 @@ OpticalMaterial parse_material(const json& v, const std::string& where, const st
 
 Surface parse_surface(const json& v, const std::string& where, const std::string& pointer) {
   Fields f(v, where, pointer,
-           {"radius", "thickness", "material", "semi_diameter", "stop", "conic", "aspheric", "cylindrical", "reflect",
-            "comment"});
+           {"radius", "thickness", "material", "semi_diameter", "obscuration", "stop", "conic", "aspheric",
+            "cylindrical", "reflect", "comment"});
   Surface s;
   s.stop = f.flag("stop");
   s.reflect = f.flag("reflect");
@@ -183,6 +184,17 @@ Surface parse_surface(const json& v, const std::string& where, const std::string
     f.fail(f.at("radius"), "the stop is a plane: radius must be absent or 0, got " + number_text(s.radius));
   s.thickness = f.number("thickness");
   s.semi_diameter = f.positive("semi_diameter");
+  if (f.has("obscuration")) {
+    // A centred opaque disc: it must leave a ring of the aperture clear.
+    s.obscuration = f.number("obscuration");
+    if (!(s.obscuration >= 0))
+      f.fail(f.at("obscuration"),
+             "must be >= 0 (the radius of the central obscuration), got " + number_text(s.obscuration) + " mm");
+    if (!(s.obscuration < s.semi_diameter))
+      f.fail(f.at("obscuration"), fmt::format("{} mm must be below the semi_diameter, {} mm: the obscuration would "
+                                              "block the whole aperture",
+                                              number_text(s.obscuration), number_text(s.semi_diameter)));
+  }
   s.conic = f.number_or("conic", 0.0);
   if (f.has("aspheric")) {
     const json& a = f.get("aspheric");
@@ -242,6 +254,10 @@ void check_lens_geometry(const Lens& lens, const std::string& where) {
     const Surface& s = lens.surfaces[i];
     if (!(s.semi_diameter > 0) || !std::isfinite(s.semi_diameter))
       fail(i, "semi_diameter", "must be > 0, got " + number_text(s.semi_diameter) + " mm");
+    if (!(s.obscuration >= 0) || !(s.obscuration < s.semi_diameter))
+      fail(i, "obscuration",
+           fmt::format("must be >= 0 and below the semi_diameter ({} mm), got {} mm", number_text(s.semi_diameter),
+                       number_text(s.obscuration)));
     if (s.stop) {
       ++stops;
       if (stops > 1)

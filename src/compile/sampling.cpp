@@ -161,12 +161,12 @@ ApertureSampler::ApertureSampler(const CompiledLens& compiled) : compiled_(compi
 
 bool ApertureSampler::passes_rims(const double* in, SampleStatus& status, int& surface) const {
   for (std::size_t a = 0; a < compiled_.apertures.size(); ++a) {
-    if (a == stop_)
-      continue;  // met by construction: the stop point is inside the (scaled)
-                 // stop
     const Aperture& ap = compiled_.apertures[a];
-    const double ax = ap.x.evaluate(in), ay = ap.y.evaluate(in);
-    if (!(ax * ax + ay * ay <= ap.radius * ap.radius)) {
+    // The stop's rim is met by construction (the stop point is inside the scaled stop), but a
+    // central obscuration of the stop still blocks the stop points inside it.
+    if (a == stop_ && ap.obscuration == 0) continue;
+    const double ax = ap.x.evaluate(in), ay = ap.y.evaluate(in), r2 = ax * ax + ay * ay;
+    if (!(a == stop_ ? r2 >= ap.obscuration * ap.obscuration : ap.passes(r2))) {
       status = SampleStatus::rim;
       surface = ap.surface;
       return false;

@@ -106,8 +106,8 @@ class ApertureSampler {
   Dot dot(const SparsePoly& p);
   Differentiated differentiate(const SparsePoly& p);
   void fill_monomials(const double* in, double* m) const;
-  /// Rim tests of every aperture but the stop; fills status/surface and returns
-  /// false when blocked.
+  /// Rim and obscuration tests of every aperture (of the stop only its
+  /// obscuration); fills status/surface and returns false when blocked.
   bool passes_rims(const double* in, SampleStatus& status, int& surface) const;
 
   const CompiledLens& compiled_;

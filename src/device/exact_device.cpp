@@ -91,6 +91,7 @@ std::vector<double> pack_surfaces(const Lens& lens) {
     record[16] = static_cast<double>(static_cast<int>(s.material.formula()));
     record[17] = static_cast<double>(coefficients.size());
     for (std::size_t j = 0; j < coefficients.size(); ++j) record[18 + j] = coefficients[j];
+    record[40] = s.obscuration;
     packed.insert(packed.end(), record, record + kDeviceSurfaceReals);
   }
   return packed;
@@ -105,8 +106,10 @@ std::vector<TraceResult> trace_exact_device(OpenCLContext& context, const Lens& 
                               "(or use its float variant)");
   std::vector<double> surfaces = pack_surfaces(lens);
   if (!options.check_rims)
-    for (std::size_t i = 0; i < lens.surfaces.size(); ++i)
+    for (std::size_t i = 0; i < lens.surfaces.size(); ++i) {
       surfaces[i * kDeviceSurfaceReals + 3] = std::numeric_limits<double>::infinity();
+      surfaces[i * kDeviceSurfaceReals + 40] = 0.0;  // no obscuration either
+    }
   double image_distance = options.image_distance_mm;
   if (std::isnan(image_distance)) image_distance = lens.surfaces.empty() ? 0.0 : lens.surfaces.back().thickness;
 

@@ -11,13 +11,13 @@
 namespace polyopt {
 
 /// Reals per record of the kernel's buffers (docs/device-layout.md).
-constexpr int kDeviceSurfaceReals = 40;
+constexpr int kDeviceSurfaceReals = 41;
 constexpr int kDeviceRayInReals = 5;
 constexpr int kDeviceRayOutReals = 8;
 constexpr int kDeviceMaxAspheric = 8;       ///< A4 ... A18
 constexpr int kDeviceMaxCoefficients = 22;  ///< material coefficients per surface
 
-/// The lens as 40 doubles per surface. Throws Error when a surface has more than 8 aspheric
+/// The lens as 41 doubles per surface. Throws Error when a surface has more than 8 aspheric
 /// terms or its material more than 22 coefficients.
 std::vector<double> pack_surfaces(const Lens& lens);
 

@@ -128,6 +128,9 @@ void check_storable(const CompiledLens& lens, const std::string& where) {
     if (ap.surface < 0) throw Error(where, fmt::format("aperture {}: surface index {} is negative", a, ap.surface));
     if (!(std::isfinite(ap.radius) && ap.radius > 0))
       throw Error(where, fmt::format("aperture {}: radius {} mm is not positive and finite", a, ap.radius));
+    if (!(ap.obscuration == 0 || (std::isfinite(ap.obscuration) && ap.obscuration > 0 && ap.obscuration < ap.radius)))
+      throw Error(where, fmt::format("aperture {}: obscuration {} mm is not positive and below the radius {} mm", a,
+                                     ap.obscuration, ap.radius));
     check_poly(ap.x, lens, fmt::format("aperture {} x", a), where);
     check_poly(ap.y, lens, fmt::format("aperture {} y", a), where);
   }
@@ -156,8 +159,10 @@ std::string write_blob(const CompiledLens& lens) {
   w.poly(lens.modulation);
   for (const Aperture& ap : lens.apertures) {
     w.u32(static_cast<std::uint32_t>(ap.surface));
-    w.u32(ap.stop ? POLYOPT_BLOB_APERTURE_FLAG_STOP : 0u);
+    w.u32((ap.stop ? POLYOPT_BLOB_APERTURE_FLAG_STOP : 0u) |
+          (ap.obscuration > 0 ? POLYOPT_BLOB_APERTURE_FLAG_OBSCURED : 0u));
     w.f64(ap.radius);
+    if (ap.obscuration > 0) w.f64(ap.obscuration);
     w.poly(ap.x);
     w.poly(ap.y);
   }
@@ -200,6 +205,7 @@ CompiledLens read_blob(const std::string& bytes, const std::string& where) {
     ap.surface = static_cast<int>(in.surface);
     ap.stop = in.stop != 0;
     ap.radius = in.radius;
+    ap.obscuration = in.obscuration;
     ap.x = to_sparse(in.x, blob.num_vars);
     ap.y = to_sparse(in.y, blob.num_vars);
     lens.apertures.push_back(std::move(ap));

@@ -105,8 +105,10 @@ void Generator::header_comment() {
                    lens.apertures.size() == 1 ? "" : "s"));
   for (std::size_t a = 0; a < lens.apertures.size(); ++a) {
     const Aperture& ap = lens.apertures[a];
-    line(fmt::format("//   aperture {}: surface {} ({}), radius {} mm, x {} and y {} terms", a, ap.surface,
-                     ap.stop ? "stop" : "rim", number_literal(ap.radius), nonzero_terms(ap.x), nonzero_terms(ap.y)));
+    line(fmt::format("//   aperture {}: surface {} ({}), radius {} mm{}, x {} and y {} terms", a, ap.surface,
+                     ap.stop ? "stop" : "rim", number_literal(ap.radius),
+                     ap.obscuration > 0 ? ", central obscuration " + number_literal(ap.obscuration) + " mm" : "",
+                     nonzero_terms(ap.x), nonzero_terms(ap.y)));
   }
   line(fmt::format("// Monomials{}: {} products, each computed once ({} of them before the aperture tests).",
                    plan.symmetric ? " of the invariants rho, mu, nu (rotationally symmetric form)" : "",
@@ -231,17 +233,28 @@ void Generator::trace_function() {
     }
     for (std::size_t a = 0; a < plan.apertures.size(); ++a) {
       const PlanAperture& ap = plan.apertures[a];
-      line(fmt::format("  {{  // aperture {}: surface {} ({}), radius {} mm", a, ap.surface, ap.stop ? "stop" : "rim",
-                       number_literal(ap.radius)));
+      const bool obscured = ap.obscuration > 0;
+      line(fmt::format("  {{  // aperture {}: surface {} ({}), radius {} mm{}", a, ap.surface, ap.stop ? "stop" : "rim",
+                       number_literal(ap.radius),
+                       obscured ? ", central obscuration " + number_literal(ap.obscuration) + " mm" : ""));
       const std::string r2 = src.literal(ap.radius * ap.radius);
+      std::string position2;
       if (plan.symmetric) {
         line(fmt::format("    const {} a = {};", R, src.sum(ap.a, "        ")));
         line(fmt::format("    const {} b = {};", R, src.sum(ap.b, "        ")));
-        line(fmt::format("    pass &= a * a * rho + {} * a * b * nu + b * b * mu <= {};", src.literal(2.0), r2));
+        position2 = fmt::format("a * a * rho + {} * a * b * nu + b * b * mu", src.literal(2.0));
       } else {
         line(fmt::format("    const {} ax = {};", R, src.sum(ap.a, "        ")));
         line(fmt::format("    const {} ay = {};", R, src.sum(ap.b, "        ")));
-        line(fmt::format("    pass &= ax * ax + ay * ay <= {};", r2));
+        position2 = "ax * ax + ay * ay";
+      }
+      if (obscured) {
+        // The obscuration is the inner test on the same position: outside the disc, inside the rim.
+        line(fmt::format("    const {} r2 = {};", R, position2));
+        line(fmt::format("    pass &= r2 <= {};", r2));
+        line(fmt::format("    pass &= r2 >= {};", src.literal(ap.obscuration * ap.obscuration)));
+      } else {
+        line(fmt::format("    pass &= {} <= {};", position2, r2));
       }
       line("  }");
     }

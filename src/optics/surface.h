@@ -18,9 +18,12 @@ enum class Profile {
 };
 
 struct Surface {
-  double radius = 0.0;           ///< mm, 0 = flat
-  double thickness = 0.0;        ///< mm to the next surface (signed: negative after a mirror)
-  double semi_diameter = 0.0;    ///< clear radius, mm (> 0)
+  double radius = 0.0;         ///< mm, 0 = flat
+  double thickness = 0.0;      ///< mm to the next surface (signed: negative after a mirror)
+  double semi_diameter = 0.0;  ///< clear radius, mm (> 0)
+  /// Radius of a centred opaque disc on the surface, mm (0 = none, else below semi_diameter):
+  /// the secondary mirror of a catadioptric lens, which makes its bokeh a ring.
+  double obscuration = 0.0;
   double conic = 0.0;            ///< k
   std::vector<double> aspheric;  ///< A4, A6, A8, ... (mm^-3, mm^-5, ...)
   Profile profile = Profile::rotational;
@@ -31,6 +34,9 @@ struct Surface {
   double curvature() const { return radius == 0.0 ? 0.0 : 1.0 / radius; }
   /// Whether a ray meeting the surface at (x, y) passes its rim (a point exactly on it passes; NaN fails).
   bool within_rim(double x, double y) const { return x * x + y * y <= semi_diameter * semi_diameter; }
+  /// Whether a ray meeting the surface at (x, y) hits its central obscuration (a point exactly on
+  /// the disc's edge passes, as on the rim's).
+  bool obscured(double x, double y) const { return obscuration > 0 && x * x + y * y < obscuration * obscuration; }
   bool is_aspheric() const { return !aspheric.empty(); }
 };
 

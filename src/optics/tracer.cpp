@@ -37,7 +37,8 @@ TraceResult trace_exact(const Lens& lens, const RayIn& in, const TraceOptions& o
     if (options.hits) (*options.hits)[i] = {x, y};
     if (!options.check_rims) return BlockReason::none;
     const Surface& s = lens.surfaces[i];
-    if (!s.within_rim(x, y)) return s.stop ? BlockReason::stop : BlockReason::rim;
+    // The central obscuration blocks as the rim does: both are the surface's aperture.
+    if (!s.within_rim(x, y) || s.obscured(x, y)) return s.stop ? BlockReason::stop : BlockReason::rim;
     return BlockReason::none;
   };
   double transmittance = 1.0;

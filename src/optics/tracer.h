@@ -16,8 +16,8 @@ enum class BlockReason {
   none = 0,
   miss = 1,  ///< the ray does not meet the surface
   total_internal_reflection = 2,
-  rim = 3,          ///< outside the surface's semi-diameter
-  stop = 4,         ///< outside the aperture stop
+  rim = 3,          ///< outside the surface's semi-diameter, or inside its central obscuration
+  stop = 4,         ///< outside the aperture stop, or inside its central obscuration
   newton = 5,       ///< the asphere intersection did not converge
   invalid_ray = 6,  ///< dx^2 + dy^2 >= 1 or a non-finite input
 };
@@ -43,7 +43,7 @@ struct TraceResult {
 struct TraceOptions {
   double image_distance_mm = NAN;  ///< last vertex to image plane; NaN = the last surface's thickness
   bool lambert = false;            ///< multiply the transmittance by the direction cosine at the image
-  bool check_rims = true;          ///< test each surface's semi-diameter and the stop
+  bool check_rims = true;          ///< test each surface's semi-diameter, obscuration and the stop
   /// When set: where the ray meets each surface, one entry per surface, NaN past where it stopped
   /// (with check_rims false, at every surface it physically reaches).
   std::vector<std::array<double, 2>>* hits = nullptr;

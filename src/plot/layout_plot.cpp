@@ -138,8 +138,19 @@ Plot draw_layout(const PlotInput& in) {
         }
         ax.polyline(face, {s.reflect ? "#555" : "#2b4c6f", "none", s.reflect ? 2.5 : 1.2});
       }
+      if (s.obscuration > 0) {
+        // The central obscuration: the face drawn thick and black across the disc.
+        std::vector<std::array<double, 2>> disc;
+        for (int j = 0; j <= 16; ++j) {
+          const double t = s.obscuration * (2.0 * j / 16 - 1);
+          disc.push_back({z0 + section_sag(s, axis, t), t});
+        }
+        ax.polyline(disc, {"#111", "none", 4});
+      }
       ax.dot(z0, 0, 1.8, {"none", "#2b4c6f"});
-      surfaces.push_back(json{{"index", i}, {"z_mm", z0}, {"vertex_px", {ax.px(z0), ax.py(0)}}, {"stop", s.stop}});
+      json surface{{"index", i}, {"z_mm", z0}, {"vertex_px", {ax.px(z0), ax.py(0)}}, {"stop", s.stop}};
+      if (s.obscuration > 0) surface["obscuration_mm"] = s.obscuration;
+      surfaces.push_back(surface);
     }
     // The image plane, as tall as the field.
     const double field = full_field_mm(lens, axis);

@@ -43,7 +43,9 @@ std::string prescription_table(const Lens& lens, double lambda) {
     const Surface& s = lens.surfaces[i];
     t += row({std::to_string(i), s.stop ? "stop" : (s.radius == 0 ? "flat" : number(s.radius, "{:.4f}")),
               number(s.thickness, "{:.4f}"), material_name(s.material), number(s.material.get_index(lambda), "{:.5f}"),
-              number(s.semi_diameter, "{:.3f}"), profile_name(s)});
+              number(s.semi_diameter, "{:.3f}") +
+                  (s.obscuration > 0 ? " (obscured to " + number(s.obscuration, "{:.3f}") + ")" : ""),
+              profile_name(s)});
   }
   return t + "</table>\n";
 }

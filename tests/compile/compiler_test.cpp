@@ -8,6 +8,7 @@
 #include "compile/compiler.h"
 #include "compile/evaluator.h"
 #include "compile/prescription.h"
+#include "compile/ray_set.h"
 
 using namespace polyopt;
 
@@ -94,6 +95,81 @@ TEST_CASE("the aperture systems block the rays the exact tracer blocks", "[compi
     }
   CAPTURE(agree, total);
   CHECK(agree >= 0.98 * total);
+}
+
+namespace {
+
+/// The double Gauss with central obscurations: a disc of 40 % of the stop's radius on the stop
+/// and one of 3 mm on the front face (which an oblique beam meets off centre).
+Lens obscured_double_gauss() {
+  Lens lens = lens_file("double_gauss_50mm.json");
+  for (Surface& s : lens.surfaces)
+    if (s.stop) s.obscuration = 0.4 * s.semi_diameter;
+  lens.surfaces[0].obscuration = 3;
+  check_lens_geometry(lens, "obscured double Gauss");
+  return lens;
+}
+
+/// Over the standard rays of `c`: how many the exact tracer's and the polynomials' verdicts share,
+/// and how many pass the lens without its obscurations but not with them.
+struct Vignetting {
+  double agreement = 0;
+  std::size_t obscured = 0, rays = 0;
+};
+Vignetting vignetting(const Lens& lens, const CompiledLens& c) {
+  Lens clear = lens;
+  for (Surface& s : clear.surfaces) s.obscuration = 0;
+  const RaySet set = standard_rays(lens, ray_set_options_for(c, 3000));
+  std::vector<TraceResult> fast(set.rays.size());
+  BatchEvaluator(c).evaluate(set.rays.data(), set.rays.size(), fast.data());
+  Vignetting v;
+  std::size_t agree = 0;
+  for (std::size_t i = 0; i < set.rays.size(); ++i) {
+    const TraceResult exact = trace_exact(lens, set.rays[i]);
+    const TraceResult reference = evaluate_compiled(c, set.rays[i]);
+    CHECK(fast[i].valid() == reference.valid());  // the plan's test is the reference's
+    agree += exact.valid() == reference.valid();
+    v.obscured += !exact.valid() && trace_exact(clear, set.rays[i]).valid();
+  }
+  v.rays = set.rays.size();
+  v.agreement = static_cast<double>(agree) / static_cast<double>(v.rays);
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("a central obscuration is an inner test on the rim's position system and blocks as the exact tracer does",
+          "[compile]") {
+  const Lens lens = obscured_double_gauss();
+  CompileOptions o;
+  o.degree = 7;
+  const CompiledLens c = compile_lens(lens, o);
+  REQUIRE(c.apertures.size() == lens.surfaces.size());  // no second system for the discs
+  REQUIRE(c.symmetric);
+  for (const Aperture& a : c.apertures) CHECK(a.obscuration == lens.surfaces[a.surface].obscuration);
+  const Vignetting v = vignetting(lens, c);
+  CAPTURE(v.agreement, v.obscured, v.rays);
+  CHECK(v.obscured > v.rays / 10);  // the discs decide many of these rays
+  CHECK(v.agreement >= 0.995);
+  // The same in reverse: the obscurations stay with their surfaces.
+  o.reverse = true;
+  const CompiledLens r = compile_lens(lens, o);
+  for (const Aperture& a : r.apertures)
+    CHECK(a.obscuration == lens.surfaces[lens.surfaces.size() - 1 - static_cast<std::size_t>(a.surface)].obscuration);
+}
+
+TEST_CASE("a fit trains the obscuration's test on the rim's position system too", "[compile][fit]") {
+  const Lens lens = obscured_double_gauss();
+  CompileOptions o;
+  o.degree = 7;
+  o.fit = true;
+  o.train_rays = 8000;
+  const CompiledLens c = compile_lens(lens, o);
+  REQUIRE(c.apertures.size() == lens.surfaces.size());
+  const Vignetting v = vignetting(lens, c);
+  CAPTURE(v.agreement, v.obscured, v.rays);
+  CHECK(v.obscured > v.rays / 10);
+  CHECK(v.agreement >= 0.995);
 }
 
 TEST_CASE("impossible compile options are errors with the flag and value", "[compile]") {

@@ -123,6 +123,22 @@ TEST_CASE("parse_lens reads every field of the format", "[prescription]") {
   CHECK(lens.surfaces[7].thickness == 50);
 }
 
+TEST_CASE("parse_lens reads a central obscuration; absent, there is none", "[prescription]") {
+  const Lens lens = parse_lens(
+      singlet(
+          R"({"radius": 25.75, "thickness": 5.34, "material": "N-BK7", "semi_diameter": 12.7, "obscuration": 4.5})"),
+      "lens.json");
+  CHECK(lens.surfaces[1].obscuration == 4.5);
+  CHECK(lens.surfaces[0].obscuration == 0);
+  CHECK(lens.surfaces[1].obscured(0, 4.49));
+  CHECK_FALSE(lens.surfaces[1].obscured(0, 4.5));  // the disc's edge passes, as the rim's does
+  CHECK_FALSE(lens.surfaces[0].obscured(0, 0));
+  // 0 is allowed and means none.
+  const Lens none =
+      parse_lens(lens_json(R"({"stop": true, "thickness": 5, "semi_diameter": 6.25, "obscuration": 0})"), "lens.json");
+  CHECK_FALSE(none.surfaces[0].obscured(0, 0));
+}
+
 TEST_CASE("parse_lens defaults", "[prescription]") {
   const Lens lens = parse_lens(lens_json(kStop), "lens.json");
   CHECK(lens.name == "t");
@@ -256,6 +272,19 @@ TEST_CASE("parse_lens errors name the file, the pointer and the value", "[prescr
       {singlet(R"({"radius": 25.75, "thickness": 5.34, "material": "HOYA:F2", "semi_diameter": 12.7})"),
        "lens.json: /surfaces/1/material",
        "unknown glass 'HOYA:F2' (did you mean 'SCHOTT:F2', 'CDGM:F2', 'HIKARI:F2'?)"},
+      {lens_json(R"({"stop": true, "thickness": 5, "semi_diameter": 6.25, "obscuration": -1})"),
+       "lens.json: /surfaces/0/obscuration", "must be >= 0 (the radius of the central obscuration), got -1 mm"},
+      {lens_json(R"({"stop": true, "thickness": 5, "semi_diameter": 6.25, "obscuration": 6.25})"),
+       "lens.json: /surfaces/0/obscuration",
+       "6.25 mm must be below the semi_diameter, 6.25 mm: the obscuration would block the whole aperture"},
+      {singlet(
+           R"({"radius": 25.75, "thickness": 5.34, "material": "N-BK7", "semi_diameter": 12.7, "obscuration": 20})"),
+       "lens.json: /surfaces/1/obscuration",
+       "20 mm must be below the semi_diameter, 12.7 mm: the obscuration would block the whole aperture"},
+      {lens_json(R"({"stop": true, "thickness": 5, "semi_diameter": 6.25, "obscuration": "2"})"),
+       "lens.json: /surfaces/0/obscuration", "must be a number, got string \"2\""},
+      {lens_json(R"({"stop": true, "thickness": 5, "semi_diameter": 6.25, "obscuration": null})"),
+       "lens.json: /surfaces/0/obscuration", "must be a number, got null"},
       {lens_json(
            R"({"stop": true, "thickness": 5, "semi_diameter": 6, "semi_diameter_mm": 6, "thicknes": 5, "Stop": true})"),
        "lens.json: /surfaces/0",
@@ -271,6 +300,14 @@ TEST_CASE("parse_lens errors name the file, the pointer and the value", "[prescr
 
 TEST_CASE("check_lens_geometry on a lens built in code", "[prescription]") {
   Lens lens = parse_lens(singlet(), "lens.json");
+  CHECK_NOTHROW(check_lens_geometry(lens, "code"));
+  lens.surfaces[1].obscuration = NAN;
+  CHECK_THROWS_WITH(check_lens_geometry(lens, "code"),
+                    "code: /surfaces/1/obscuration: must be >= 0 and below the semi_diameter (12.7 mm), got nan mm");
+  lens.surfaces[1].obscuration = 12.7;
+  CHECK_THROWS_WITH(check_lens_geometry(lens, "code"),
+                    "code: /surfaces/1/obscuration: must be >= 0 and below the semi_diameter (12.7 mm), got 12.7 mm");
+  lens.surfaces[1].obscuration = 3;
   CHECK_NOTHROW(check_lens_geometry(lens, "code"));
   lens.surfaces[2].semi_diameter = NAN;
   CHECK_THROWS_WITH(check_lens_geometry(lens, "code"), "code: /surfaces/2/semi_diameter: must be > 0, got nan mm");

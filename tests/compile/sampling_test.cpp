@@ -288,3 +288,45 @@ TEST_CASE("bad sample inputs are clear errors, a lens without a stop too", "[sam
   CHECK(s.weight == 0);
   CHECK(describe(s.status, s.surface) != "converged");
 }
+
+TEST_CASE("an obscured stop blocks the stop points inside its disc, exact and polynomial alike", "[sampling]") {
+  // The double Gauss with a disc of 40 % of the stop's radius on its stop: wide open the stop
+  // points with |(u, v)| < 0.4 are blocked, stopped down to 0.8 those with |(u, v)| < 0.5.
+  Lens lens = lens_file("double_gauss_50mm.json");
+  std::size_t stop = 0;
+  for (std::size_t i = 0; i < lens.surfaces.size(); ++i)
+    if (lens.surfaces[i].stop) stop = i;
+  lens.surfaces[stop].obscuration = 0.4 * lens.surfaces[stop].semi_diameter;
+  CompileOptions o;
+  o.degree = 7;
+  const CompiledLens c = compile_lens(lens, o);
+  const ApertureSampler poly(c);
+  const ExactApertureSampler exact(lens, c);
+  const double sensor[2] = {0, 0};
+  int inside = 0, outside = 0;
+  for (double scale : {1.0, 0.8})
+    for (const auto& uv : stop_points(24)) {
+      const double rho = std::hypot(uv[0], uv[1]), edge = 0.4 / scale;
+      if (std::abs(rho - edge) < 0.01) continue;  // the disc's edge, within Newton's tolerance
+      const ApertureSample p = poly.sample(sensor, uv.data(), c.wavelength_nm, scale);
+      const ApertureSample e = exact.sample(sensor, uv.data(), c.wavelength_nm, scale);
+      CAPTURE(scale, uv[0], uv[1], describe(p.status, p.surface), describe(e.status, e.surface));
+      if (rho < edge) {
+        ++inside;
+        CHECK_FALSE(p.valid);
+        CHECK(p.status == SampleStatus::rim);
+        CHECK(p.surface == static_cast<int>(stop));
+        CHECK(p.weight == 0);
+        CHECK_FALSE(e.valid);
+        CHECK(e.status == SampleStatus::rim);
+        CHECK(e.surface == static_cast<int>(stop));
+      } else {
+        ++outside;
+        CHECK(p.valid);
+        CHECK(e.valid);
+        CHECK(p.weight == Approx(e.weight).epsilon(1e-2));  // the degree-7 polynomials' own error
+      }
+    }
+  CHECK(inside > 50);
+  CHECK(outside > 200);
+}

@@ -46,11 +46,19 @@ TEST_CASE("c target: compiled by the system C compiler, it agrees with the CPU e
     const char* lens;
     bool spectral, reverse;
     int degree;
+    bool obscured = false;  ///< discs on the stop and the first face
   };
-  // Symmetric (the invariants' plan), cylindrical (the general plan), spectral and reverse.
+  // Symmetric (the invariants' plan), cylindrical (the general plan), spectral, reverse, and
+  // central obscurations (the inner aperture test).
   for (const Case& k : {Case{"double_gauss_50mm.json", false, false, 7}, Case{"anamorphic.json", false, false, 5},
-                        Case{"cooke_triplet.json", true, false, 5}, Case{"tessar.json", false, true, 5}}) {
-    const Lens lens = lens_file(k.lens);
+                        Case{"cooke_triplet.json", true, false, 5}, Case{"tessar.json", false, true, 5},
+                        Case{"double_gauss_50mm.json", false, false, 5, true}}) {
+    Lens lens = lens_file(k.lens);
+    if (k.obscured) {
+      for (Surface& s : lens.surfaces)
+        if (s.stop) s.obscuration = 0.4 * s.semi_diameter;
+      lens.surfaces[0].obscuration = 3;
+    }
     CompileOptions o;
     o.degree = k.degree;
     o.spectral = k.spectral;
@@ -71,8 +79,8 @@ TEST_CASE("c target: compiled by the system C compiler, it agrees with the CPU e
       const CTargetLibrary library(c, to);
       const std::vector<TraceResult> got = library.trace(rays);
       const Agreement a = compare(got, ref);
-      INFO(k.lens << (k.spectral ? " spectral" : "") << (k.reverse ? " reverse" : "") << ", "
-                  << (double_precision ? "double" : "float") << ": " << a.rays << " rays, " << a.both_valid
+      INFO(k.lens << (k.spectral ? " spectral" : "") << (k.reverse ? " reverse" : "") << (k.obscured ? " obscured" : "")
+                  << ", " << (double_precision ? "double" : "float") << ": " << a.rays << " rays, " << a.both_valid
                   << " valid in both, validity differs for " << a.validity_differs << ", max position "
                   << a.max_position_mm << " mm, direction " << a.max_direction << ", transmittance "
                   << a.max_transmittance);

@@ -317,7 +317,7 @@ TEST_CASE("a command that outlasts the timeout throws instead of hanging", "[poc
   CHECK_THROWS_WITH(context.run(kernel, 1), Catch::Contains("did not finish within 0.020 s"));
 }
 
-TEST_CASE("pack_surfaces lays out 40 reals per surface and rejects what the kernel cannot hold", "[pocl]") {
+TEST_CASE("pack_surfaces lays out 41 reals per surface and rejects what the kernel cannot hold", "[pocl]") {
   const Lens lens = aspheres();
   const auto packed = pack_surfaces(lens);
   REQUIRE(packed.size() == lens.surfaces.size() * kDeviceSurfaceReals);
@@ -336,6 +336,10 @@ TEST_CASE("pack_surfaces lays out 40 reals per surface and rejects what the kern
   const double* s0 = packed.data();
   CHECK(s0[16] == 0.0);
   CHECK(s0[18] == 1.7);
+  CHECK(s0[40] == 0.0);  // no obscuration
+  Lens obscured = lens;
+  obscured.surfaces[1].obscuration = 2.5;
+  CHECK(pack_surfaces(obscured)[kDeviceSurfaceReals + 40] == 2.5);
 
   Lens too_many = lens;
   too_many.surfaces[1].aspheric.assign(9, 0.0);
@@ -363,6 +367,30 @@ TEST_CASE("device exact tracer agrees with the C++ tracer in double", "[pocl]") 
     }
   }
   SECTION("mirrors, negative thicknesses") { check_double(cassegrain(), ray_grid(52, 0.005)); }
+  SECTION("central obscurations on the stop, a lens face and a mirror") {
+    // The secondary of the Cassegrain shades the middle of its primary; the doublet gets discs
+    // on its stop and on a face. Many rays of the grids meet a disc.
+    Lens telescope = cassegrain();
+    telescope.surfaces[0].obscuration = 20;
+    Lens doublet_obscured = doublet();
+    doublet_obscured.surfaces[0].obscuration = 2.5;
+    doublet_obscured.surfaces[3].obscuration = 4;
+    for (const Lens* lens : {&telescope, &doublet_obscured}) {
+      const auto rays = ray_grid(lens == &telescope ? 52 : 8.5, lens == &telescope ? 0.005 : 0.1);
+      check_double(*lens, rays);
+      Lens clear = *lens;
+      for (Surface& s : clear.surfaces) s.obscuration = 0;
+      int obscured = 0;
+      for (const RayIn& r : rays) obscured += !trace_exact(*lens, r).valid() && trace_exact(clear, r).valid();
+      CAPTURE(lens->name, obscured, rays.size());
+      CHECK(obscured > static_cast<int>(rays.size()) / 20);
+      // Switching the rims off switches the discs off too.
+      TraceOptions options;
+      options.check_rims = false;
+      CHECK(compare(*lens, rays, options, false).mismatched_blocking == 0);
+    }
+    check_float(doublet_obscured, ray_grid(8.5, 0.1));
+  }
   SECTION("total internal reflection") { check_double(half_ball(), ray_grid(11, 0.05)); }
   SECTION("lambert and an explicit image distance") {
     TraceOptions options;

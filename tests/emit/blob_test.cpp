@@ -1,6 +1,7 @@
 #include "emit/blob.h"
 
 #include <catch2/catch.hpp>
+#include <fmt/format.h>
 
 #include <cmath>
 #include <cstdint>
@@ -119,6 +120,7 @@ void require_equal(const CompiledLens& a, const CompiledLens& b) {
     CHECK(a.apertures[i].surface == b.apertures[i].surface);
     CHECK(a.apertures[i].stop == b.apertures[i].stop);
     CHECK(a.apertures[i].radius == b.apertures[i].radius);
+    CHECK(a.apertures[i].obscuration == b.apertures[i].obscuration);
     CHECK(a.apertures[i].x == b.apertures[i].x);
     CHECK(a.apertures[i].y == b.apertures[i].y);
   }
@@ -140,7 +142,7 @@ bool is_frame_message(const std::string& m) {
       "lens\\.poly: (not a polyopt blob \\(bad magic\\)"
       "|truncated: expected (at least )?[0-9]+ bytes, got [0-9]+"
       "|trailing data: expected [0-9]+ bytes, got [0-9]+"
-      "|blob format version [0-9]+ is not supported \\(this polyopt reads version 3\\)"
+      "|blob format version [0-9]+ is not supported \\(this polyopt reads versions 3 and 4\\)"
       "|unsupported byte order \\(mark 0x[0-9a-f]{8}; this polyopt reads little-endian blobs\\)"
       "|length [0-9]+ is below the smallest blob \\(76 bytes\\)"
       "|checksum mismatch \\(the file is damaged\\))");
@@ -188,8 +190,8 @@ int reference_trace(const CompiledLens& lens, const double in[5], double out[4],
   }
   for (const Aperture& ap : lens.apertures) {
     if (!pass) break;
-    const double px = ap.x.evaluate(x), py = ap.y.evaluate(x);
-    pass = px * px + py * py <= ap.radius * ap.radius;
+    const double px = ap.x.evaluate(x), py = ap.y.evaluate(x), r2 = px * px + py * py;
+    pass = r2 <= ap.radius * ap.radius && (ap.obscuration == 0 || r2 >= ap.obscuration * ap.obscuration);
   }
   for (int i = 0; i < 4; ++i) out[i] = lens.main[i].evaluate(x);
   *t = lens.modulation.evaluate(x);
@@ -222,7 +224,7 @@ TEST_CASE("blob: the header layout of docs/blob-format.md", "[blob]") {
   const CompiledLens lens = sample_lens(5);
   const std::string b = write_blob(lens);
   CHECK(b.compare(0, 8, std::string("POLYOPT\0", 8)) == 0);
-  CHECK(get_u32(b, 8) == 3);
+  CHECK(get_u32(b, 8) == 4);
   CHECK(b.compare(12, 4, "\x04\x03\x02\x01") == 0);
   CHECK(get_u32(b, 16) == b.size());
   CHECK(get_u32(b, 20) == 0);
@@ -269,7 +271,10 @@ TEST_CASE("blob: the frame errors have the documented texts", "[blob]") {
 
   b = good;
   put_u32(b, 8, 7);
-  CHECK(error_of(b) == "lens.poly: blob format version 7 is not supported (this polyopt reads version 3)");
+  CHECK(error_of(b) == "lens.poly: blob format version 7 is not supported (this polyopt reads versions 3 and 4)");
+  b = good;
+  put_u32(b, 8, 2);
+  CHECK(error_of(b) == "lens.poly: blob format version 2 is not supported (this polyopt reads versions 3 and 4)");
   b = good;
   put_u32(b, 12, 0x04030201);  // a big-endian writer
   CHECK(error_of(b) == "lens.poly: unsupported byte order (mark 0x04030201; this polyopt reads little-endian blobs)");
@@ -365,8 +370,8 @@ TEST_CASE("blob: content errors name the field and the value", "[blob]") {
   const std::size_t ap = good.size() - 8 - 2 * (4 + 8 + 4) - 16;
   CHECK(patched([&](std::string& b) { put_u32(b, ap, 0xffffffffu); }) ==
         "lens.poly: aperture 0: surface index 4294967295 is out of range");
-  CHECK(patched([&](std::string& b) { put_u32(b, ap + 4, 3); }) ==
-        "lens.poly: aperture 0: unknown flags 0x3 (stop 0x1)");
+  CHECK(patched([&](std::string& b) { put_u32(b, ap + 4, 5); }) ==
+        "lens.poly: aperture 0: unknown flags 0x5 (stop 0x1, obscured 0x2)");
   CHECK(patched([&](std::string& b) { put_f64(b, ap + 8, -1); }) ==
         "lens.poly: aperture 0: radius -1 mm is not positive and finite");
   CHECK(patched([&](std::string& b) { put_f64(b, ap + 8, 0); }) ==
@@ -467,7 +472,7 @@ TEST_CASE("blob: the C header reads the blob and evaluates rays as SparsePoly do
     char message[POLYOPT_BLOB_MESSAGE_SIZE];
     REQUIRE(polyopt_blob_read(bytes.data(), bytes.size(), &blob, message, sizeof message) == POLYOPT_BLOB_OK);
     CHECK(std::string(blob.name) == lens.name);
-    CHECK(blob.version == 3);
+    CHECK(blob.version == 4);
     CHECK(blob.pupil_angle == (pupil_angle ? 1 : 0));
     if (pupil_angle) CHECK(blob.pupil_mm == 7.5);
     CHECK(blob.num_vars == nv);
@@ -510,6 +515,93 @@ TEST_CASE("blob: the C header reads the blob and evaluates rays as SparsePoly do
     CHECK(blocked > 200);
     polyopt_blob_free(&blob);
     CHECK(blob.storage == nullptr);
+  }
+}
+
+TEST_CASE("blob: an obscured aperture keeps its obscuration, and the C reader blocks inside it", "[blob]") {
+  for (int nv : {4, 5}) {
+    INFO("num_vars " << nv);
+    CompiledLens lens = sample_lens(nv);
+    lens.apertures[0].obscuration = 1.25;  // the stop: a disc of 1.25 of its 4 mm
+    const std::string bytes = write_blob(lens);
+    require_equal(read_blob(bytes, "lens.poly"), lens);
+    CHECK(write_blob(read_blob(bytes, "lens.poly")) == bytes);
+    // The obscured flag and one f64 more than the same lens without the disc.
+    CHECK(bytes.size() == write_blob(sample_lens(nv)).size() + 8);
+    polyopt_blob blob;
+    char message[POLYOPT_BLOB_MESSAGE_SIZE];
+    REQUIRE(polyopt_blob_read(bytes.data(), bytes.size(), &blob, message, sizeof message) == POLYOPT_BLOB_OK);
+    CHECK(blob.apertures[0].obscuration == 1.25);
+    CHECK(blob.apertures[1].obscuration == 0);
+    // Rays through the stop's disc are blocked, the ring passes: the C reader and the reference
+    // rule agree ray for ray, and the disc decides many rays.
+    std::mt19937 rng(11 + nv);
+    std::uniform_real_distribution<double> pos(-3, 3), dir(-0.2, 0.2), lambda(420, 680);
+    int obscured = 0, passed = 0;
+    for (int i = 0; i < 3000; ++i) {
+      double in[5] = {pos(rng), pos(rng), dir(rng), dir(rng), lambda(rng)};
+      double ref[4], ref_t, out[4], t;
+      const int expected = reference_trace(lens, in, ref, &ref_t);
+      const int got = polyopt_blob_eval(&blob, in, out, &t);
+      INFO("ray " << i << ": " << in[0] << " " << in[1] << " " << in[2] << " " << in[3] << " " << in[4]);
+      REQUIRE(got == expected);
+      CHECK(evaluate_compiled(lens, RayIn{in[0], in[1], in[2], in[3], in[4]}).valid() == (got == 1));
+      const double x[5] = {in[0], in[1], in[2], in[3], in[4] - lens.wavelength_nm};
+      const double sx = lens.apertures[0].x.evaluate(x), sy = lens.apertures[0].y.evaluate(x);
+      if (sx * sx + sy * sy < 1.25 * 1.25) {
+        ++obscured;
+        CHECK(got == 0);
+      }
+      passed += got;
+    }
+    CHECK(obscured > 100);
+    CHECK(passed > 300);
+    polyopt_blob_free(&blob);
+  }
+}
+
+TEST_CASE("blob: version 3, the format before obscurations, is still read", "[blob]") {
+  const CompiledLens lens = sample_lens(4);
+  std::string old = write_blob(lens);
+  put_u32(old, 8, 3);
+  old = reseal(old);
+  require_equal(read_blob(old, "lens.poly"), lens);
+  polyopt_blob blob;
+  char message[POLYOPT_BLOB_MESSAGE_SIZE];
+  REQUIRE(polyopt_blob_read(old.data(), old.size(), &blob, message, sizeof message) == POLYOPT_BLOB_OK);
+  CHECK(blob.version == 3);
+  polyopt_blob_free(&blob);
+  // Rewritten, it is version 4 with the same content.
+  CHECK(get_u32(write_blob(read_blob(old, "lens.poly")), 8) == 4);
+  // A version-3 blob cannot hold an obscuration: the flag is unknown there.
+  CompiledLens obscured = lens;
+  obscured.apertures[1].obscuration = 2;
+  std::string b = write_blob(obscured);
+  put_u32(b, 8, 3);
+  CHECK(error_of(reseal(b)) == "lens.poly: aperture 1: unknown flags 0x2 (stop 0x1)");
+}
+
+TEST_CASE("blob: an obscuration outside (0, radius) is refused on writing and on reading", "[blob]") {
+  CompiledLens lens = tiny_lens();  // one aperture, the stop, radius 2
+  lens.apertures[0].obscuration = 2;
+  CHECK_THROWS_WITH(write_blob(lens),
+                    "blob of t: aperture 0: obscuration 2 mm is not positive and below the radius 2 mm");
+  lens.apertures[0].obscuration = -0.5;
+  CHECK_THROWS_WITH(write_blob(lens),
+                    "blob of t: aperture 0: obscuration -0.5 mm is not positive and below the radius 2 mm");
+  lens.apertures[0].obscuration = NAN;
+  CHECK_THROWS_WITH(write_blob(lens),
+                    "blob of t: aperture 0: obscuration nan mm is not positive and below the radius 2 mm");
+  // On reading: the obscuration's f64 follows the radius; x and y (1 term each) and the checksum end the blob.
+  lens.apertures[0].obscuration = 0.5;
+  const std::string good = write_blob(lens);
+  const std::size_t at = good.size() - 8 - 2 * (4 + 8 + 4) - 8;
+  for (double bad : {2.0, 3.0, 0.0, -1.0, double(NAN)}) {
+    std::string b = good;
+    put_f64(b, at, bad);
+    CHECK(error_of(reseal(b)) == fmt::format("lens.poly: aperture 0: obscuration {:g} mm is not positive and below "
+                                             "the radius 2 mm",
+                                             bad));
   }
 }
 

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "base/error.h"
+#include "compile/ray_set.h"
 #include "device/opencl_host.h"
 
 namespace polyopt {
@@ -138,8 +139,9 @@ Reference reference(const CompiledLens& lens, const double in[5]) {
   for (const Aperture& ap : lens.apertures) {
     if (!r.valid) break;
     const double px = ap.x.evaluate(x), py = ap.y.evaluate(x), r2 = ap.radius * ap.radius;
-    r.valid = px * px + py * py <= r2;
-    r.near_edge = r.near_edge || std::fabs(px * px + py * py - r2) < 1e-4 * r2;
+    const double o2 = ap.obscuration * ap.obscuration, p2 = px * px + py * py;
+    r.valid = p2 <= r2 && (o2 == 0 || p2 >= o2);
+    r.near_edge = r.near_edge || std::fabs(p2 - r2) < 1e-4 * r2 || (o2 > 0 && std::fabs(p2 - o2) < 1e-4 * r2);
   }
   for (int i = 0; i < 4; ++i) {
     r.out[i] = lens.main[i].evaluate(x);
@@ -429,6 +431,67 @@ TEST_CASE("opencl: the kernel builds on PoCL and agrees with SparsePoly evaluati
       CHECK(blocked > 100);
     }
   }
+}
+
+TEST_CASE("opencl: a central obscuration is the inner test of its aperture; the kernel blocks as the reference does",
+          "[opencl][pocl]") {
+  // The double Gauss with a disc of 40 % of the stop's radius on the stop and one of 3 mm on its
+  // front face, over its standard rays (many of which meet a disc).
+  Lens lens = load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/double_gauss_50mm.json");
+  for (Surface& s : lens.surfaces)
+    if (s.stop) s.obscuration = 0.4 * s.semi_diameter;
+  lens.surfaces[0].obscuration = 3;
+  CompileOptions o;
+  o.degree = 5;
+  const CompiledLens c = compile_lens(lens, o);
+  Lens without = lens;
+  for (Surface& s : without.surfaces) s.obscuration = 0;
+  const CompiledLens clear = compile_lens(without, o);  // to count the rays only a disc blocks
+  const RaySet set = standard_rays(lens, ray_set_options_for(c, 1500));
+  const int n = static_cast<int>(set.rays.size());
+  std::vector<double> rays;
+  for (const RayIn& r : set.rays)
+    for (double v : {r.x, r.y, r.dx, r.dy, r.lambda_nm}) rays.push_back(v);
+  OpenCLContext context;
+  for (bool symmetric : {true, false})
+    for (bool dp : {false, true}) {
+      if (dp && !context.info().fp64) continue;
+      INFO((symmetric ? "symmetric form" : "general form") << (dp ? ", double" : ", float"));
+      EmitOptions options;
+      options.use_symmetry = symmetric;
+      options.double_precision = dp;
+      const std::string source = emit_opencl(c, options);
+      // The inner test reads the rim's position: one position sum per aperture, two tests.
+      CHECK(count_of(source, "pass &= r2 >= ") == 2);
+      CHECK(count_of(source, "central obscuration") >= 2);
+      Kernel kernel = context.kernel(source, "-Werror", "double_gauss_50_mm_f_2_trace_rays");
+      std::vector<float> rays_f(rays.begin(), rays.end());
+      DeviceBuffer in = dp ? context.upload(rays) : context.upload(rays_f);
+      DeviceBuffer out = context.create_buffer(6 * n * (dp ? sizeof(double) : sizeof(float)), CL_MEM_WRITE_ONLY);
+      kernel.set_args(in, out, n);
+      context.run(kernel, static_cast<std::size_t>(n));
+      std::vector<double> result(6 * n);
+      if (dp) {
+        result = context.read<double>(out, 6 * n);
+      } else {
+        const std::vector<float> f = context.read<float>(out, 6 * n);
+        result.assign(f.begin(), f.end());
+      }
+      int obscured = 0, compared = 0;
+      for (int i = 0; i < n; ++i) {
+        std::vector<double> ray(rays.begin() + 5 * i, rays.begin() + 5 * i + 5);
+        if (!dp)
+          for (double& v : ray) v = static_cast<double>(static_cast<float>(v));
+        const Reference ref = reference(c, ray.data());
+        if (ref.near_edge) continue;
+        ++compared;
+        INFO("ray " << i);
+        CHECK((result[6 * i + 5] == 1.0) == ref.valid);
+        if (!ref.valid && reference(clear, ray.data()).valid) ++obscured;
+      }
+      CHECK(compared > n / 20);
+      CHECK(obscured > n / 20);
+    }
 }
 
 TEST_CASE("opencl: rotationally symmetric lenses get the symmetric form, others the general one", "[opencl]") {

@@ -115,8 +115,16 @@ inline void blob_accepted(const std::string& bytes) {
   } catch (const Error&) {
     return;
   }
-  // What read_blob accepts, write_blob must store byte for byte as it was.
-  if (write_blob(lens) != bytes) throw InvariantFailure("write_blob(read_blob(bytes)) differs from bytes");
+  // What read_blob accepts, write_blob must store byte for byte as it was; a version-3 blob (a
+  // version-4 one that cannot hold obscurations) as the same bytes with version 4 and their checksum.
+  std::string expected = bytes;
+  if (static_cast<std::uint8_t>(expected[8]) == 3) {
+    expected[8] = 4;
+    const std::uint64_t sum = polyopt_blob_fnv1a64(expected.data(), expected.size() - 8);
+    for (int i = 0; i < 8; ++i)
+      expected[expected.size() - 8 + i] = static_cast<char>(static_cast<std::uint8_t>(sum >> (8 * i)));
+  }
+  if (write_blob(lens) != expected) throw InvariantFailure("write_blob(read_blob(bytes)) differs from bytes");
   // A few rays through the polynomials, as eval does: on axis, off axis, steep, spectral.
   const RayIn rays[] = {{0, 0, 0, 0, lens.wavelength_nm},
                         {1.5, -2.0, 0.05, -0.02, 486.1},

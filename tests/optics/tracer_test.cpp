@@ -122,3 +122,54 @@ TEST_CASE("edge cases: a ray exactly on a rim passes, grazing and far-travelling
     }
   }
 }
+
+TEST_CASE("a central obscuration blocks the rays that meet its disc, as a rim blocks, and passes the others",
+          "[tracer]") {
+  // A plate of n = 1.5, 10 mm thick, both faces 10 mm in radius; a disc of 2 mm on the front face
+  // and of 3 mm on the back. A ray parallel to the axis meets both faces at its own height; a
+  // tilted one reaches the back face shifted by t tan(asin(sin(theta) / n)).
+  const double n = 1.5, t = 10;
+  Lens lens;
+  lens.surfaces = {surface(0, t, 10, OpticalMaterial::constant(n)), surface(0, 20, 10)};
+  lens.surfaces[0].obscuration = 2;
+  lens.surfaces[1].obscuration = 3;
+  for (double theta : {0.0, 0.1, -0.2})
+    for (int k = -40; k <= 40; ++k) {
+      const double x = k * 0.25;
+      const TraceResult r = trace_exact(lens, RayIn{x, 0.5, std::sin(theta), 0, 550});
+      const double back = x + t * std::tan(std::asin(std::sin(theta) / n));
+      CAPTURE(theta, x, back, to_string(r.reason), r.surface);
+      if (x * x + 0.25 < 4) {
+        CHECK(r.reason == BlockReason::rim);
+        CHECK(r.surface == 0);
+      } else if (back * back + 0.25 < 9) {
+        CHECK(r.reason == BlockReason::rim);
+        CHECK(r.surface == 1);
+      } else if (x * x + 0.25 <= 100 && back * back + 0.25 <= 100) {
+        CHECK(r.valid());
+      }
+    }
+  // The disc's edge passes, as the rim's does.
+  CHECK(trace_exact(lens, RayIn{3, 0, 0, 0, 550}).valid());
+  CHECK(trace_exact(lens, RayIn{std::nextafter(3.0, 0.0), 0, 0, 0, 550}).reason == BlockReason::rim);
+  // Without rims, no obscuration either (the training rays of a fit are traced so).
+  TraceOptions no_rims;
+  no_rims.check_rims = false;
+  CHECK(trace_exact(lens, RayIn{0, 0, 0, 0, 550}, no_rims).valid());
+
+  // On a curved face a ray parallel to the axis meets it at its own (x, y) as well; on the stop
+  // the block is reported as the stop's.
+  Lens curved;
+  Surface stop = surface(0, 5, 6);
+  stop.stop = true;
+  stop.obscuration = 1.5;
+  curved.surfaces = {stop, surface(40, 4, 10, OpticalMaterial::constant(n)), surface(-40, 30, 10)};
+  curved.surfaces[1].obscuration = 2.5;
+  const TraceResult at_stop = trace_exact(curved, RayIn{0, 1.4, 0, 0, 550});
+  CHECK(at_stop.reason == BlockReason::stop);
+  CHECK(at_stop.surface == 0);
+  const TraceResult at_face = trace_exact(curved, RayIn{0, 2.4, 0, 0, 550});
+  CHECK(at_face.reason == BlockReason::rim);
+  CHECK(at_face.surface == 1);
+  CHECK(trace_exact(curved, RayIn{0, 2.6, 0, 0, 550}).valid());
+}

@@ -273,6 +273,18 @@ TEST_CASE("plot: every kind of several corpus lenses renders inside its canvas a
   }
 }
 
+TEST_CASE("plot layout: a central obscuration is drawn and listed with its radius", "[plot]") {
+  Lens lens = load_lens(source_path("lenses/cooke_triplet.json"));
+  lens.surfaces[0].obscuration = 2.5;
+  const plot::Plot p = plot::draw_layout(plot::make_input(lens, nullptr, NAN, false));
+  const json& surfaces = p.data["sections"][0]["surfaces"];
+  CHECK(double(surfaces[0]["obscuration_mm"]) == 2.5);
+  CHECK_FALSE(surfaces[1].contains("obscuration_mm"));
+  const plot::Plot clear =
+      plot::draw_layout(plot::make_input(load_lens(source_path("lenses/cooke_triplet.json")), nullptr, NAN, false));
+  CHECK(p.svg.size() > clear.svg.size());  // the disc's stroke
+}
+
 TEST_CASE("plot layout: vertices where the prescription puts them, rays ending where the exact tracer does", "[plot]") {
   for (const char* name : {"cooke_triplet", "anamorphic", "petzval"}) {
     INFO(name);

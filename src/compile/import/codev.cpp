@@ -173,15 +173,17 @@ ImportedLens import_codev(const std::string& bytes, const std::string& where) {
       } else if (key == "CIR") {
         DraftSurface& s = current();
         std::size_t k = 1;
+        bool obscuration = false;
         while (k < words.size()) {
           double v = 0;
           if (parse_number(words[k], v)) break;
           const std::string q = upper(words[k]);
-          if (q == "OBS" || q == "HOL")
-            throw Error(at, "CIR " + q + " is a central obscuration or hole, which polyopt cannot import yet");
+          if (q == "HOL") throw Error(at, "CIR HOL is a hole in the surface, which polyopt cannot import");
+          obscuration = obscuration || q == "OBS";
           ++k;
         }
-        s.semi_diameter = number(k);
+        // CIR OBS r: a centred opaque disc of radius r; CIR r: the clear aperture.
+        (obscuration ? s.obscuration : s.semi_diameter) = number(k);
       } else if (key == "EPD") {
         entrance_pupil_diameter = number(1);
       } else if (key == "FNO") {
@@ -205,6 +207,7 @@ ImportedLens import_codev(const std::string& bytes, const std::string& where) {
     s.radius *= unit;
     s.thickness *= unit;
     s.semi_diameter *= unit;
+    s.obscuration *= unit;
     for (std::size_t k = 0; k < s.aspheric.size(); ++k)
       s.aspheric[k] *= std::pow(unit, -3.0 - 2.0 * static_cast<double>(k));
     while (!s.aspheric.empty() && s.aspheric.back() == 0.0) s.aspheric.pop_back();

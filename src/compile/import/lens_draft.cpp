@@ -213,6 +213,12 @@ ImportedLens finish_draft(LensDraft d) {
     s.semi_diameter = sd;
     estimated.push_back(i);
   }
+  for (const DraftSurface& s : d.surfaces)
+    if (s.obscuration > 0 && !(s.obscuration < s.semi_diameter))
+      throw Error(d.where + ": " + s.origin,
+                  fmt::format("the central obscuration's radius {:.6g} mm is not below the surface's semi-diameter "
+                              "{:.6g} mm: it would block the whole aperture",
+                              s.obscuration, s.semi_diameter));
   if (!estimated.empty()) {
     std::string list;
     for (std::size_t k = 0; k < estimated.size(); ++k) list += (k ? ", " : "") + std::to_string(estimated[k]);
@@ -289,6 +295,7 @@ ImportedLens finish_draft(LensDraft d) {
     o["thickness"] = s.thickness;
     o["material"] = s.material;
     o["semi_diameter"] = s.semi_diameter;
+    if (s.obscuration > 0) o["obscuration"] = s.obscuration;
     o["comment"] = s.origin;
     j["surfaces"].push_back(o);
   }

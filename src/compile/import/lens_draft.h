@@ -20,6 +20,7 @@ struct DraftSurface {
   double radius = 0;         ///< mm, 0 = flat
   double thickness = 0;      ///< mm to the next vertex
   double semi_diameter = 0;  ///< mm; 0 = not given in the file
+  double obscuration = 0;    ///< mm, radius of a centred opaque disc; 0 = none
   double conic = 0;
   std::vector<double> aspheric;  ///< A4, A6, ...
   bool reflect = false;

@@ -42,7 +42,6 @@ const std::map<std::string, std::string>& refused_records() {
       {"DECY", "a decentre"},
       {"TILT", "a tilt"},
       {"NSOB", "a non-sequential object"},
-      {"OBSC", "a central obscuration (not supported yet)"},
       {"ELOB", "an elliptical obscuration"},
       {"RECT", "a rectangular aperture"},
       {"ELAP", "an elliptical aperture"},
@@ -86,6 +85,7 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
     std::vector<std::string> glass;  // the GLAS record's words
     std::size_t glass_line_number = 0;
     double clear_radius = 0;
+    double obscuration = 0;
     std::vector<double> parm;
   };
   std::vector<Raw> raw;
@@ -181,11 +181,22 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
       current().s.semi_diameter = number(1);
     } else if (key == "CLAP" || key == "FLAP") {
       Raw& r = current();
-      if (key == "CLAP" && number(1) > 0)
-        throw Error(at, fmt::format("CLAP with an inner radius of {} is an annular aperture (a central "
-                                    "obscuration), which polyopt cannot import yet",
-                                    words[1]));
+      // CLAP r1 r2: clear between the radii, so an inner radius is a central obscuration.
+      if (key == "CLAP" && number(1) > 0) r.obscuration = number(1);
       r.clear_radius = number(2);
+    } else if (key == "OBSC") {
+      // A circular obscuration, OBSC r1 r2: opaque between the radii; from the centre, a disc.
+      if (number(1) != 0.0)
+        throw Error(at, fmt::format("OBSC with a minimum radius of {} is a ring-shaped obscuration, which polyopt "
+                                    "cannot import (a centred disc, OBSC 0 R, it can)",
+                                    words[1]));
+      if (!(number(2) > 0))
+        throw Error(at, fmt::format("OBSC: the obscuration's radius must be > 0, got {}", words[2]));
+      current().obscuration = number(2);
+    } else if (key == "OBDC") {
+      // The decentre of a surface's aperture: only a centred one can be imported.
+      if ((words.size() > 1 && number(1) != 0.0) || (words.size() > 2 && number(2) != 0.0))
+        throw Error(at, "OBDC is a decentred aperture or obscuration, which polyopt cannot import");
     } else if (key == "STOP") {
       current().stop = true;
     } else {
@@ -213,6 +224,7 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
     s.radius = r.curvature != 0.0 ? unit / r.curvature : 0.0;
     s.thickness *= unit;
     s.semi_diameter = (r.clear_radius > 0 ? r.clear_radius : r.s.semi_diameter) * unit;
+    s.obscuration = r.obscuration * unit;
     for (std::size_t k = 1; k < r.parm.size(); ++k)
       s.aspheric.push_back(r.parm[k] * std::pow(unit, 1.0 - 2.0 * static_cast<double>(k + 1)));
     while (!s.aspheric.empty() && s.aspheric.back() == 0.0) s.aspheric.pop_back();

@@ -99,14 +99,25 @@ TEST_CASE("seq: tilts, decentres, toroids, gratings and unknown glasses are refu
   CHECK(error_of(with("YDE 0.1")) == "t.seq:12: YDE is a decentre along y, which polyopt cannot import");
   CHECK(error_of(with("YTO")) == "t.seq:12: YTO is a y toroid, which polyopt cannot import");
   CHECK(error_of(with("HOE")) == "t.seq:12: HOE is a holographic element, which polyopt cannot import");
-  CHECK(error_of(with("CIR OBS 2")) ==
-        "t.seq:12: CIR OBS is a central obscuration or hole, which polyopt cannot import yet");
+  CHECK(error_of(with("CIR HOL 2")) == "t.seq:12: CIR HOL is a hole in the surface, which polyopt cannot import");
   CHECK(error_of(with("K abc")) == "t.seq:12: K: 'abc' is not a number");
   std::string glass = kCurvatureMode;
   glass.replace(glass.find("NBK7_SCHOTT"), 11, "NBK77_SCHOTT");
   CHECK(error_of(glass).rfind("t.seq:10: glass 'NBK77_SCHOTT' is not in polyopt's catalogue", 0) == 0);
   CHECK(error_of("S 0 5\n") == "t.seq:1: an S record before the object (SO)");
   CHECK(error_of("SO 0 1e10\nS 0 5\nSI 0 0\nS 0 1\n") == "t.seq:4: a surface after the image surface (SI)");
+}
+
+TEST_CASE("seq: CIR OBS is a central obscuration, in DIM's unit", "[import]") {
+  std::string t = kCurvatureMode;
+  t.insert(t.find("S -0.03875969"), "CIR OBS 2\n");  // on the front face, after its CIR 12
+  const Lens lens = imported(t);
+  CHECK(lens.surfaces[1].obscuration == Approx(2));
+  CHECK(lens.surfaces[1].semi_diameter == Approx(12));
+  CHECK(lens.surfaces[0].obscuration == 0);
+  std::string cm = t;
+  cm.replace(cm.find("DIM M"), 5, "DIM C");
+  CHECK(imported(cm).surfaces[1].obscuration == Approx(20));
 }
 
 TEST_CASE("seq: the real files import, with the focal lengths of their sources", "[import]") {

@@ -182,6 +182,40 @@ TEST_CASE("zmx: records with an optical meaning polyopt lacks are refused with t
   CHECK(notes.back() == "skipped records without optical meaning here: HIDE VERS");
 }
 
+TEST_CASE("zmx: OBSC 0 R and CLAP with an inner radius are central obscurations; rings are refused", "[import]") {
+  auto with = [](const std::string& text, const std::string& line) {
+    std::string t = text;
+    t.insert(t.find('\n', t.find("SURF 2")) + 1, line + "\n");
+    return t;
+  };
+  // In mm and in cm: the obscuration is a length like the others.
+  const Lens mm = imported(with(singlet_zmx(), "  OBSC 0 3"));
+  CHECK(mm.surfaces[1].obscuration == Approx(3));
+  CHECK(mm.surfaces[0].obscuration == 0);
+  CHECK(mm.surfaces[1].semi_diameter == Approx(12.7));
+  const Lens cm = imported(with(singlet_zmx("CM", 10.0), "  OBSC 0 0.3"));
+  CHECK(cm.surfaces[1].obscuration == Approx(3));
+  // CLAP r1 r2 is clear between the radii: r1 the obscuration, r2 the rim.
+  const Lens annulus = imported(with(singlet_zmx(), "  CLAP 2.5 6 0"));
+  CHECK(annulus.surfaces[1].obscuration == Approx(2.5));
+  CHECK(annulus.surfaces[1].semi_diameter == Approx(6));
+  // The JSON says it.
+  const auto json = import_zemax(with(singlet_zmx(), "  OBSC 0 3"), "t.zmx").prescription;
+  CHECK(json["surfaces"][1]["obscuration"].get<double>() == Approx(3));
+  CHECK_FALSE(json["surfaces"][0].contains("obscuration"));
+  // What polyopt cannot represent, with the line.
+  CHECK(error_of(with(singlet_zmx(), "  OBSC 1 3")) ==
+        "t.zmx:22: OBSC with a minimum radius of 1 is a ring-shaped obscuration, which polyopt cannot import (a "
+        "centred disc, OBSC 0 R, it can)");
+  CHECK(error_of(with(singlet_zmx(), "  OBSC 0 0")) == "t.zmx:22: OBSC: the obscuration's radius must be > 0, got 0");
+  CHECK(error_of(with(singlet_zmx(), "  OBDC 0.5 0")) ==
+        "t.zmx:22: OBDC is a decentred aperture or obscuration, which polyopt cannot import");
+  CHECK(imported(with(with(singlet_zmx(), "  OBSC 0 3"), "  OBDC 0 0")).surfaces[1].obscuration == Approx(3));
+  CHECK(error_of(with(singlet_zmx(), "  OBSC 0 20")) ==
+        "t.zmx: line 21 (SURF 2): the central obscuration's radius 20 mm is not below the surface's semi-diameter "
+        "12.7 mm: it would block the whole aperture");
+}
+
 TEST_CASE("zmx: a curved stop is the rim that limits the axial beam", "[import]") {
   // The stop on the lens's front surface (in a Thorlabs asphere's file, for example).
   std::string s = singlet_zmx();
