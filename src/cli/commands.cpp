@@ -50,9 +50,12 @@ int run(int argc, char** argv) {
   app.set_version_flag("--version", "polyopt 0.1.0");
 
   // Glass catalogues for every subcommand, given before or after the subcommand's name.
-  std::vector<std::string> glass_catalogs;
+  std::vector<std::string> glass_catalogs, glass_catalog_dirs;
   app.add_option("--glass-catalog", glass_catalogs,
                  "Zemax AGF glass catalogue FILE.agf, searched before the built-in one (repeatable)");
+  app.add_option("--glass-catalog-dir", glass_catalog_dirs,
+                 "Directory where a lens file's GCAT catalogues are looked for as NAME.agf, after the file's own "
+                 "(repeatable; then POLYOPT_AGF_PATH)");
   std::vector<std::pair<CLI::App*, std::unique_ptr<Command>>> subs;
   for (const Subcommand& row : kSubcommands) {
     CLI::App* sub = app.add_subcommand(row.name, row.help);
@@ -84,6 +87,7 @@ int run(int argc, char** argv) {
   }
   try {
     for (const std::string& path : glass_catalogs) load_glass_catalog(path);
+    for (const std::string& dir : glass_catalog_dirs) add_glass_catalog_dir(dir);
     for (auto& [sub, command] : subs)
       if (sub->parsed()) return command->run();
   } catch (const Error& e) {

@@ -31,6 +31,7 @@ struct ImportCommand final : Command {
     // The prescription must load as it is written: the same checks as every command's.
     const Lens lens = parse_lens(text, where + " (imported)");
     for (const std::string& note : imported.notes) fmt::print(stderr, "polyopt: note: {}\n", note);
+    for (const std::string& warning : imported.warnings) fmt::print(stderr, "polyopt: warning: {}\n", warning);
     if (out_path == "-")
       std::cout << text;
     else

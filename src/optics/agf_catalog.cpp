@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
+#include <mutex>
 
 #include "base/atomic_file.h"
 #include "base/error.h"
@@ -156,6 +157,62 @@ std::vector<OpticalMaterial> parse_agf(const std::string& bytes, const std::stri
   finish();
   if (glasses.empty()) throw Error(where, "no glasses (NM records) in the catalogue");
   return glasses;
+}
+
+namespace {
+
+std::mutex g_dirs_mutex;
+std::vector<std::string> g_dirs;
+
+std::string upper_case(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return s;
+}
+
+}  // namespace
+
+void add_glass_catalog_dir(const std::string& dir) {
+  const std::lock_guard<std::mutex> lock(g_dirs_mutex);
+  g_dirs.push_back(dir);
+}
+
+void clear_glass_catalog_dirs() {
+  const std::lock_guard<std::mutex> lock(g_dirs_mutex);
+  g_dirs.clear();
+}
+
+std::vector<std::string> glass_catalog_dirs() {
+  std::vector<std::string> dirs;
+  {
+    const std::lock_guard<std::mutex> lock(g_dirs_mutex);
+    dirs = g_dirs;
+  }
+  if (const char* path = std::getenv("POLYOPT_AGF_PATH")) {
+    const std::string list = path;
+    std::size_t start = 0;
+    while (start <= list.size()) {
+      std::size_t end = list.find(':', start);
+      if (end == std::string::npos) end = list.size();
+      if (end > start) dirs.push_back(list.substr(start, end - start));
+      start = end + 1;
+    }
+  }
+  return dirs;
+}
+
+std::string find_agf_file(const std::string& dir, const std::string& name) {
+  // Catalogue files come as SCHOTT.AGF, schott.agf, Schott.agf: the match ignores case.
+  std::error_code ec;
+  const std::string wanted = upper_case(name + ".agf");
+  std::string found;
+  for (std::filesystem::directory_iterator it(dir.empty() ? "." : dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string file = it->path().filename().string();
+    if (upper_case(file) != wanted || !it->is_regular_file(ec)) continue;
+    // Two spellings in one directory: the first in name order, so the choice does not depend on
+    // the directory's order.
+    if (found.empty() || it->path().string() < found) found = it->path().string();
+  }
+  return found;
 }
 
 void load_glass_catalog(const std::string& path) {

@@ -32,4 +32,15 @@ std::vector<OpticalMaterial> parse_agf(const std::string& bytes, const std::stri
 /// case) and adds its glasses to the lookup (OpticalMaterial::add_catalogue).
 void load_glass_catalog(const std::string& path);
 
+/// The directories searched for the catalogues a lens file names by name (Zemax's GCAT): those
+/// added with add_glass_catalog_dir (`--glass-catalog-dir`), in order, then those of the
+/// environment variable POLYOPT_AGF_PATH (separated by ':'; empty entries skipped).
+void add_glass_catalog_dir(const std::string& dir);
+void clear_glass_catalog_dirs();
+std::vector<std::string> glass_catalog_dirs();
+
+/// The catalogue file of `name` in `dir`: NAME.agf, the name and the extension in any case
+/// ("schott.AGF" for SCHOTT); "" when `dir` has none.
+std::string find_agf_file(const std::string& dir, const std::string& name);
+
 }  // namespace polyopt

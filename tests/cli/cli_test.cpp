@@ -960,6 +960,44 @@ TEST_CASE("--glass-catalog and glass_catalogs: AGF glasses in glass, compile and
   CHECK(bad.err == "polyopt: error: missing.agf: cannot open: No such file or directory\n");
 }
 
+TEST_CASE("a Zemax file's GCAT catalogues: beside it, in --glass-catalog-dir, or a clear error", "[cli]") {
+  TempDir dir;
+  dir.mkdir("lens");
+  dir.mkdir("cats");
+  // A singlet of the Herzberger glass HZ1 of catalogue TEST, named by GCAT.
+  const std::string zmx =
+      "MODE SEQ\nNAME gcat singlet\nUNIT MM\nENPD 12.5\nGCAT TEST\nFTYP 0 0 1 1 0 0 0\nYFLN 0 5 0\n"
+      "WAVM 1 0.5875618 1\nPWAV 1\nSURF 0\n  DISZ INFINITY\nSURF 1\n  STOP\n  DISZ 5\n  DIAM 6.25\n"
+      "SURF 2\n  CURV 0.0388\n  DISZ 5.34\n  GLAS HZ1\n  DIAM 12.7\nSURF 3\n  DISZ 46.3\n  DIAM 12.7\n"
+      "SURF 4\n  DISZ 0\n";
+  dir.write("lens/lens.zmx", zmx);
+  const Run missing = polyopt(dir, "focus lens/lens.zmx");
+  CHECK(missing.status == 1);
+  CHECK(
+      missing.err.rfind("polyopt: error: lens/lens.zmx:19: glass 'HZ1' is in none of the catalogues (GCAT TEST) nor in "
+                        "polyopt's built-in catalogue; TEST.agf not found in lens (the file's directory, "
+                        "--glass-catalog-dir, POLYOPT_AGF_PATH)",
+                        0) == 0);
+  dir.write("cats/Test.AGF", kHerzbergerAgf);
+  const Run imported = polyopt(dir, "import lens/lens.zmx -o lens.json --glass-catalog-dir cats");
+  REQUIRE(imported.status == 0);
+  CHECK(imported.err.find("polyopt: warning: GCAT (line 5) TEST: loaded TEST from " + dir.path() +
+                          "/cats/Test.AGF\n") != std::string::npos);
+  const auto json = nlohmann::json::parse(read_bytes(dir / "lens.json"));
+  CHECK(json["glass_catalogs"] == nlohmann::json::array({dir.path() + "/cats/Test.AGF"}));
+  CHECK(json["surfaces"][1]["material"] == "TEST:HZ1");
+  // The prescription names its catalogue; the lens file finds it with the flag, or beside it.
+  const Run from_json = polyopt(dir, "focus --json lens.json");
+  const Run from_zmx = polyopt(dir, "focus --json lens/lens.zmx --glass-catalog-dir cats");
+  REQUIRE(from_json.status == 0);
+  REQUIRE(from_zmx.status == 0);
+  CHECK(from_json.out == from_zmx.out);
+  dir.write("lens/TEST.agf", kHerzbergerAgf);
+  const Run beside = polyopt(dir, "focus --json lens/lens.zmx");
+  REQUIRE(beside.status == 0);
+  CHECK(beside.out == from_json.out);
+}
+
 TEST_CASE("glass looks up an index and lists the catalogue", "[cli]") {
   TempDir dir;
   const Run r = polyopt(dir, "glass N-BK7");

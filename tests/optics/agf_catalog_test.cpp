@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -167,6 +168,21 @@ TEST_CASE("AGF: user glasses are found first, by name or MAKER:NAME; IT records 
   CHECK_THROWS(OpticalMaterial("MYGLASS"));
   CHECK(OpticalMaterial("N-BK7").get_index(587.5618) == Approx(1.5168).margin(1e-4));
   std::filesystem::remove(path);
+}
+
+TEST_CASE("AGF: find_agf_file matches NAME.agf in any case, and only regular files", "[agf]") {
+  char name[] = "/tmp/polyopt_agf_XXXXXX";
+  REQUIRE(::mkdtemp(name) != nullptr);
+  const std::filesystem::path dir = name;
+  write_file_atomically((dir / "Schott.AGF").string(), agf_glass("G1", 1, 1.6, {2.56, 0, 0, 0, 0, 0}));
+  std::filesystem::create_directories(dir / "ohara.agf");  // a directory, not a catalogue
+  CHECK(find_agf_file(dir.string(), "SCHOTT") == (dir / "Schott.AGF").string());
+  CHECK(find_agf_file(dir.string(), "schott") == (dir / "Schott.AGF").string());
+  CHECK(find_agf_file(dir.string(), "OHARA").empty());
+  CHECK(find_agf_file(dir.string(), "HOYA").empty());
+  CHECK(find_agf_file((dir / "missing").string(), "SCHOTT").empty());
+  std::error_code ignored;
+  std::filesystem::remove_all(dir, ignored);
 }
 
 TEST_CASE("AGF: malformed catalogues are refused with the line", "[agf]") {

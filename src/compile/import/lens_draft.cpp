@@ -96,6 +96,14 @@ std::string find_catalogue_glass(const std::string& name, const std::vector<std:
   static const std::vector<std::string> names = OpticalMaterial::catalogue_names();
   const std::string key = glass_key(name, ignore_hyphens);
   if (key.empty()) return "";
+  // The file's own catalogues first, those loaded from AGF files included.
+  for (const std::string& maker : makers) {
+    try {
+      const OpticalMaterial m(maker + ":" + name);
+      return m.maker() + ":" + m.name();
+    } catch (const Error&) {
+    }
+  }
   auto find_in = [&](const std::string& maker) -> std::string {
     for (const std::string& qualified : names) {
       const auto colon = qualified.find(':');
@@ -280,6 +288,8 @@ ImportedLens finish_draft(LensDraft d) {
   std::string notes;
   for (const auto& note : d.notes) notes += (notes.empty() ? "" : "; ") + note;
   if (!notes.empty()) j["notes"] = notes;
+  // Absolute, so that the prescription finds them wherever it is written.
+  if (!d.glass_catalogs.empty()) j["glass_catalogs"] = d.glass_catalogs;
   j["surfaces"] = nlohmann::ordered_json::array();
   for (std::size_t i = 0; i < n; ++i) {
     const DraftSurface& s = d.surfaces[i];
@@ -299,7 +309,7 @@ ImportedLens finish_draft(LensDraft d) {
     o["comment"] = s.origin;
     j["surfaces"].push_back(o);
   }
-  return {j, d.notes};
+  return {j, d.notes, d.warnings};
 }
 
 }  // namespace polyopt

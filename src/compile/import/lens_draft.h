@@ -39,12 +39,14 @@ struct LensDraft {
   std::vector<DraftSurface> surfaces;
   int marked_stop = -1;  ///< the file's stop, -1 = none marked
   double entrance_pupil_semi_diameter = NAN;
-  double f_number = NAN;             ///< used when no entrance pupil is given
-  double field_angle_deg = NAN;      ///< the largest field: an angle (object at infinity),
-  double image_height_mm = NAN;      ///< or an image height,
-  double object_height_mm = NAN;     ///< or an object height
-  bool image_distance_given = true;  ///< false: put the image plane at the paraxial focus
-  std::set<std::string> skipped;     ///< records skipped as having no optical meaning here
+  double f_number = NAN;                    ///< used when no entrance pupil is given
+  double field_angle_deg = NAN;             ///< the largest field: an angle (object at infinity),
+  double image_height_mm = NAN;             ///< or an image height,
+  double object_height_mm = NAN;            ///< or an object height
+  bool image_distance_given = true;         ///< false: put the image plane at the paraxial focus
+  std::set<std::string> skipped;            ///< records skipped as having no optical meaning here
+  std::vector<std::string> glass_catalogs;  ///< AGF files the file's catalogue names were found as
+  std::vector<std::string> warnings;        ///< for the user (ImportedLens::warnings)
 };
 
 /// Completes the draft and writes the prescription. Throws Error(where, ...) when the draft

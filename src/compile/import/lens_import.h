@@ -25,11 +25,15 @@ const char* format_name(LensFormat format);
 struct ImportedLens {
   nlohmann::ordered_json prescription;  ///< the lens as polyopt's JSON prescription
   std::vector<std::string> notes;       ///< what was assumed, estimated or skipped
+  std::vector<std::string> warnings;    ///< what the user should know: catalogues not found
 };
 
 /// Imports the bytes of a lens file; `where` names it in messages ("file:line: ...").
 ImportedLens import_lens(const std::string& bytes, const std::string& where, LensFormat format);
 
+/// A Zemax file's GCAT catalogues are looked for as NAME.agf (any case) in the directory of
+/// `where` (when it names a file) and in glass_catalog_dirs() (optics/agf_catalog.h); those
+/// found are loaded as with --glass-catalog and listed in the prescription's "glass_catalogs".
 ImportedLens import_zemax(const std::string& bytes, const std::string& where);
 ImportedLens import_codev(const std::string& bytes, const std::string& where);
 ImportedLens import_pbrt(const std::string& bytes, const std::string& where);

@@ -3,10 +3,12 @@
 // UNIT, curvatures in 1/UNIT, wavelengths (WAVM) in micrometres.
 #include <fmt/format.h>
 
+#include <filesystem>
 #include <map>
 
 #include "base/error.h"
 #include "compile/import/lens_draft.h"
+#include "optics/agf_catalog.h"
 
 namespace polyopt {
 namespace {
@@ -60,6 +62,56 @@ double unit_of(const std::string& word, const std::string& at) {
   throw Error(at, "UNIT '" + word + "' is not one of MM, CM, IN, METER");
 }
 
+std::string joined(const std::vector<std::string>& words, const char* separator) {
+  std::string text;
+  for (const auto& w : words) text += (text.empty() ? "" : separator) + w;
+  return text;
+}
+
+/// What GCAT names, found: NAME.agf next to the file, then in the catalogue directories.
+struct GlassCatalogs {
+  std::vector<std::string> searched;        ///< the directories, in order
+  std::vector<std::string> found, missing;  ///< catalogue names
+  std::vector<std::string> files;           ///< absolute paths of the files found, loaded
+  /// For the error of a glass found nowhere: where the catalogues were looked for.
+  std::string where_looked() const {
+    std::string text;
+    if (!files.empty()) text += "; loaded " + joined(files, ", ");
+    if (!missing.empty()) {
+      std::vector<std::string> names;
+      for (const auto& m : missing) names.push_back(m + ".agf");
+      text += "; " + joined(names, ", ") + " not found in " +
+              (searched.empty() ? std::string("any directory") : joined(searched, ", ")) +
+              " (the file's directory, --glass-catalog-dir, POLYOPT_AGF_PATH)";
+    }
+    return text;
+  }
+};
+
+GlassCatalogs load_named_catalogs(const std::vector<std::string>& makers, const std::string& where) {
+  GlassCatalogs c;
+  if (where != "<stdin>") {
+    const std::string dir = std::filesystem::path(where).parent_path().string();
+    c.searched.push_back(dir.empty() ? "." : dir);
+  }
+  for (const std::string& dir : glass_catalog_dirs()) c.searched.push_back(dir);
+  for (const std::string& maker : makers) {
+    std::string file;
+    for (const std::string& dir : c.searched)
+      if (!(file = find_agf_file(dir, maker)).empty()) break;
+    if (file.empty()) {
+      c.missing.push_back(maker);
+      continue;
+    }
+    load_glass_catalog(file);
+    c.found.push_back(maker);
+    std::error_code ec;
+    const std::filesystem::path absolute = std::filesystem::absolute(file, ec);
+    c.files.push_back(ec ? file : absolute.lexically_normal().string());
+  }
+  return c;
+}
+
 }  // namespace
 
 ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
@@ -69,6 +121,7 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
   d.format = "Zemax .zmx";
   double unit = 1.0;
   std::vector<std::string> makers;
+  std::size_t gcat_line = 0;
   std::map<int, double> wavelengths_um;
   int primary_wavelength = 1;
   int field_type = 0;
@@ -133,6 +186,7 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
       d.f_number = number(1);
     } else if (key == "GCAT") {
       makers.assign(words.begin() + 1, words.end());
+      gcat_line = line_number;
     } else if (key == "FTYP") {
       field_type = whole_number(number(2), "FTYP's field type", at);
     } else if (key == "XFLN" || key == "YFLN") {
@@ -216,6 +270,21 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
       throw Error(where + ": " + raw.front().s.origin,
                   fmt::format("the object distance (DISZ) must be > 0 or INFINITY, got {}", raw.front().s.thickness));
   }
+  // The catalogues GCAT names, loaded where found, before the glasses are looked up.
+  const GlassCatalogs catalogs = load_named_catalogs(makers, where);
+  d.glass_catalogs = catalogs.files;
+  if (!makers.empty()) {
+    std::string said = fmt::format("GCAT (line {}) {}: ", gcat_line, joined(makers, " "));
+    std::vector<std::string> found;
+    for (std::size_t k = 0; k < catalogs.found.size(); ++k)
+      found.push_back(catalogs.found[k] + " from " + catalogs.files[k]);
+    if (!found.empty()) said += "loaded " + joined(found, ", ");
+    if (!catalogs.missing.empty())
+      said += std::string(found.empty() ? "" : "; ") + "no " + joined(catalogs.missing, ", ") + " catalogue in " +
+              (catalogs.searched.empty() ? std::string("any directory") : joined(catalogs.searched, ", ")) +
+              ": their glasses are looked up in polyopt's built-in catalogue";
+    d.warnings.push_back(said);
+  }
   // The surfaces between object and image.
   nlohmann::ordered_json medium = "air";
   for (std::size_t i = 1; i + 1 < raw.size(); ++i) {
@@ -255,7 +324,7 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
         std::string cats;
         for (const auto& m : makers) cats += (cats.empty() ? "" : " ") + m;
         throw Error(at, "glass '" + name + "' is in none of the catalogues (GCAT " + cats +
-                            ") nor in polyopt's built-in catalogue" + glass_suggestion(name));
+                            ") nor in polyopt's built-in catalogue" + catalogs.where_looked() + glass_suggestion(name));
       }
     }
     s.material = medium;

@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 
@@ -11,6 +12,7 @@
 #include "base/error.h"
 #include "compile/import/lens_import.h"
 #include "compile/prescription.h"
+#include "optics/agf_catalog.h"
 #include "optics/paraxial.h"
 
 namespace {
@@ -168,9 +170,11 @@ TEST_CASE("zmx: records with an optical meaning polyopt lacks are refused with t
   CHECK(error_of(nsc) == "t.zmx:2: MODE NSC: non-sequential files cannot be imported (only MODE SEQ)");
   std::string unknown_glass = s;
   unknown_glass.replace(unknown_glass.find("GLAS N-BK7 0 0 1.5168 64.17"), 27, "GLAS N-BK77");
-  CHECK(error_of(unknown_glass) ==
-        "t.zmx:25: glass 'N-BK77' is in none of the catalogues (GCAT SCHOTT OHARA) nor in polyopt's built-in catalogue "
-        "(did you mean 'N-BK7', 'N-BK7HT', 'N-BK10'?)");
+  CHECK(
+      error_of(unknown_glass) ==
+      "t.zmx:25: glass 'N-BK77' is in none of the catalogues (GCAT SCHOTT OHARA) nor in polyopt's built-in catalogue; "
+      "SCHOTT.agf, OHARA.agf not found in . (the file's directory, --glass-catalog-dir, POLYOPT_AGF_PATH) (did you "
+      "mean 'N-BK7', 'N-BK7HT', 'N-BK10'?)");
   std::string bad_number = s;
   bad_number.replace(bad_number.find("DISZ 5.34"), 9, "DISZ 5,34");
   CHECK(error_of(bad_number) == "t.zmx:24: DISZ: '5,340000' is not a number");
@@ -214,6 +218,78 @@ TEST_CASE("zmx: OBSC 0 R and CLAP with an inner radius are central obscurations;
   CHECK(error_of(with(singlet_zmx(), "  OBSC 0 20")) ==
         "t.zmx: line 21 (SURF 2): the central obscuration's radius 20 mm is not below the surface's semi-diameter "
         "12.7 mm: it would block the whole aperture");
+}
+
+TEST_CASE("zmx: GCAT catalogues are loaded from NAME.agf next to the file and in the catalogue directories",
+          "[import][agf]") {
+  namespace fs = std::filesystem;
+  char name[] = "/tmp/polyopt_gcat_XXXXXX";
+  REQUIRE(::mkdtemp(name) != nullptr);
+  const fs::path dir = name;
+  fs::create_directories(dir / "cats");
+  // A one-glass catalogue MYCAT: MYG1, n = 1.7 without dispersion (AGF formula 1, Schott).
+  const std::string agf = "NM MYG1 1 0 1.700000 50.0 0 0\nCD 2.89 0 0 0 0 0\nLD 0.3 2.5\n";
+  std::string zmx = singlet_zmx();
+  zmx.replace(zmx.find("GCAT SCHOTT OHARA"), 17, "GCAT MYCAT SCHOTT");
+  zmx.replace(zmx.find("GLAS N-BK7 0 0 1.5168 64.17"), 27, "GLAS MYG1");
+  const std::string where = (dir / "lens.zmx").string();
+  auto import_here = [&]() { return import_zemax(zmx, where); };
+  OpticalMaterial::clear_user_catalogues();
+  clear_glass_catalog_dirs();
+  ::unsetenv("POLYOPT_AGF_PATH");
+  auto check_found = [&](const fs::path& agf_file) {
+    const ImportedLens imp = import_here();
+    const std::string expected = fs::absolute(agf_file).lexically_normal().string();
+    REQUIRE(imp.prescription.contains("glass_catalogs"));
+    CHECK(imp.prescription["glass_catalogs"] == nlohmann::ordered_json::array({expected}));
+    CHECK(imp.prescription["surfaces"][1]["material"] == "MYCAT:MYG1");
+    REQUIRE(imp.warnings.size() == 1);
+    CHECK(imp.warnings[0].rfind(
+              "GCAT (line 6) MYCAT SCHOTT: loaded MYCAT from " + expected + "; no SCHOTT catalogue in ", 0) == 0);
+    // The prescription loads its catalogue itself, wherever it is read from.
+    OpticalMaterial::clear_user_catalogues();
+    const Lens lens = parse_lens(imp.prescription.dump(), "elsewhere/lens.json");
+    CHECK(lens.surfaces[1].material.get_index(550) == Approx(1.7));
+    OpticalMaterial::clear_user_catalogues();
+  };
+  SECTION("next to the file, the name in any case") {
+    write_file_atomically((dir / "mycat.AGF").string(), agf);
+    check_found(dir / "mycat.AGF");
+  }
+  SECTION("in a --glass-catalog-dir directory") {
+    write_file_atomically((dir / "cats" / "MYCAT.agf").string(), agf);
+    add_glass_catalog_dir((dir / "cats").string());
+    check_found(dir / "cats" / "MYCAT.agf");
+    clear_glass_catalog_dirs();
+  }
+  SECTION("in a POLYOPT_AGF_PATH directory") {
+    write_file_atomically((dir / "cats" / "MyCat.agf").string(), agf);
+    ::setenv("POLYOPT_AGF_PATH", ("/nonexistent::" + (dir / "cats").string()).c_str(), 1);
+    CHECK(glass_catalog_dirs() == std::vector<std::string>{"/nonexistent", (dir / "cats").string()});
+    check_found(dir / "cats" / "MyCat.agf");
+    ::unsetenv("POLYOPT_AGF_PATH");
+  }
+  SECTION("found nowhere: the glass's error names the catalogues and where they were looked for") {
+    add_glass_catalog_dir((dir / "cats").string());
+    CHECK_THROWS_WITH(import_here(),
+                      Catch::StartsWith(where +
+                                        ":25: glass 'MYG1' is in none of the catalogues (GCAT MYCAT SCHOTT) "
+                                        "nor in polyopt's built-in catalogue; MYCAT.agf, SCHOTT.agf not found in " +
+                                        dir.string() + ", " + (dir / "cats").string() +
+                                        " (the file's directory, --glass-catalog-dir, POLYOPT_AGF_PATH)"));
+    clear_glass_catalog_dirs();
+  }
+  SECTION("found nowhere, but the built-in catalogue has the glass: fine, and said") {
+    const ImportedLens imp = import_zemax(singlet_zmx(), where);
+    CHECK_FALSE(imp.prescription.contains("glass_catalogs"));
+    CHECK(imp.prescription["surfaces"][1]["material"] == "SCHOTT:N-BK7");
+    REQUIRE(imp.warnings.size() == 1);
+    CHECK(imp.warnings[0] == "GCAT (line 6) SCHOTT OHARA: no SCHOTT, OHARA catalogue in " + dir.string() +
+                                 ": their glasses are looked up in polyopt's built-in catalogue");
+  }
+  OpticalMaterial::clear_user_catalogues();
+  std::error_code ignored;
+  fs::remove_all(dir, ignored);
 }
 
 TEST_CASE("zmx: a curved stop is the rim that limits the axial beam", "[import]") {
