@@ -679,8 +679,15 @@ TEST_CASE("blob: the C eval blocks an output direction outside the unit circle",
 }
 
 TEST_CASE("blob: the C header's sample_aperture agrees with the library's", "[blob][sampling]") {
-  const Lens lens = load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/double_gauss_50mm.json");
-  for (bool reverse : {false, true}) {
+  const Lens clear = load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/double_gauss_50mm.json");
+  // Also with a disc of 40 % of the stop's radius on the stop: the stop points inside it blocked.
+  Lens obscured_lens = clear;
+  for (Surface& s : obscured_lens.surfaces)
+    if (s.stop) s.obscuration = 0.4 * s.semi_diameter;
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool reverse = variant == 1, obscured = variant == 2;
+    const Lens& lens = obscured ? obscured_lens : clear;
+    int blocked_by_disc = 0;
     CompileOptions o;
     o.degree = 5;
     o.reverse = reverse;
@@ -702,16 +709,23 @@ TEST_CASE("blob: the C header's sample_aperture agrees with the library's", "[bl
               int iterations;
               const int status =
                   polyopt_blob_sample_aperture(&blob, sensor, uv, c.wavelength_nm, scale, ray, &weight, &iterations);
-              INFO("reverse " << reverse << " sensor " << sx << " " << sy << " stop " << u << " " << v << " scale "
-                              << scale << ": library " << describe(s.status, s.surface) << ", C status " << status);
+              INFO("reverse " << reverse << " obscured " << obscured << " sensor " << sx << " " << sy << " stop " << u
+                              << " " << v << " scale " << scale << ": library " << describe(s.status, s.surface)
+                              << ", C status " << status);
               REQUIRE((status == 0) == s.valid);
+              if (obscured && std::hypot(u, v) * scale < 0.4) {
+                ++blocked_by_disc;
+                CHECK(s.status == SampleStatus::rim);
+                CHECK(status == 2);
+              }
               if (!s.valid) continue;
               ++valid;
               for (int k = 0; k < 4; ++k) CHECK(std::abs(ray[k] - s.ray[k]) < 1e-9 * (1 + std::abs(s.ray[k])));
               CHECK(std::abs(weight / s.weight - 1) < 1e-7);
             }
           }
-    CHECK(valid > 100);
+    CHECK(valid > (obscured ? 40 : 100));
+    if (obscured) CHECK(blocked_by_disc > 20);
     const double sensor[2] = {0, 0}, outside[2] = {1, 1};
     double ray[4], weight;
     int iterations;
