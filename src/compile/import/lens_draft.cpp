@@ -96,6 +96,14 @@ std::string find_catalogue_glass(const std::string& name, const std::vector<std:
   static const std::vector<std::string> names = OpticalMaterial::catalogue_names();
   const std::string key = glass_key(name, ignore_hyphens);
   if (key.empty()) return "";
+  // The file's own catalogues first, those loaded from AGF files included.
+  for (const std::string& maker : makers) {
+    try {
+      const OpticalMaterial m(maker + ":" + name);
+      return m.maker() + ":" + m.name();
+    } catch (const Error&) {
+    }
+  }
   auto find_in = [&](const std::string& maker) -> std::string {
     for (const std::string& qualified : names) {
       const auto colon = qualified.find(':');
@@ -213,6 +221,12 @@ ImportedLens finish_draft(LensDraft d) {
     s.semi_diameter = sd;
     estimated.push_back(i);
   }
+  for (const DraftSurface& s : d.surfaces)
+    if (s.obscuration > 0 && !(s.obscuration < s.semi_diameter))
+      throw Error(d.where + ": " + s.origin,
+                  fmt::format("the central obscuration's radius {:.6g} mm is not below the surface's semi-diameter "
+                              "{:.6g} mm: it would block the whole aperture",
+                              s.obscuration, s.semi_diameter));
   if (!estimated.empty()) {
     std::string list;
     for (std::size_t k = 0; k < estimated.size(); ++k) list += (k ? ", " : "") + std::to_string(estimated[k]);
@@ -274,6 +288,8 @@ ImportedLens finish_draft(LensDraft d) {
   std::string notes;
   for (const auto& note : d.notes) notes += (notes.empty() ? "" : "; ") + note;
   if (!notes.empty()) j["notes"] = notes;
+  // Absolute, so that the prescription finds them wherever it is written.
+  if (!d.glass_catalogs.empty()) j["glass_catalogs"] = d.glass_catalogs;
   j["surfaces"] = nlohmann::ordered_json::array();
   for (std::size_t i = 0; i < n; ++i) {
     const DraftSurface& s = d.surfaces[i];
@@ -289,10 +305,11 @@ ImportedLens finish_draft(LensDraft d) {
     o["thickness"] = s.thickness;
     o["material"] = s.material;
     o["semi_diameter"] = s.semi_diameter;
+    if (s.obscuration > 0) o["obscuration"] = s.obscuration;
     o["comment"] = s.origin;
     j["surfaces"].push_back(o);
   }
-  return {j, d.notes};
+  return {j, d.notes, d.warnings};
 }
 
 }  // namespace polyopt

@@ -3,10 +3,12 @@
 // UNIT, curvatures in 1/UNIT, wavelengths (WAVM) in micrometres.
 #include <fmt/format.h>
 
+#include <filesystem>
 #include <map>
 
 #include "base/error.h"
 #include "compile/import/lens_draft.h"
+#include "optics/agf_catalog.h"
 
 namespace polyopt {
 namespace {
@@ -42,7 +44,6 @@ const std::map<std::string, std::string>& refused_records() {
       {"DECY", "a decentre"},
       {"TILT", "a tilt"},
       {"NSOB", "a non-sequential object"},
-      {"OBSC", "a central obscuration (not supported yet)"},
       {"ELOB", "an elliptical obscuration"},
       {"RECT", "a rectangular aperture"},
       {"ELAP", "an elliptical aperture"},
@@ -61,6 +62,56 @@ double unit_of(const std::string& word, const std::string& at) {
   throw Error(at, "UNIT '" + word + "' is not one of MM, CM, IN, METER");
 }
 
+std::string joined(const std::vector<std::string>& words, const char* separator) {
+  std::string text;
+  for (const auto& w : words) text += (text.empty() ? "" : separator) + w;
+  return text;
+}
+
+/// What GCAT names, found: NAME.agf next to the file, then in the catalogue directories.
+struct GlassCatalogs {
+  std::vector<std::string> searched;        ///< the directories, in order
+  std::vector<std::string> found, missing;  ///< catalogue names
+  std::vector<std::string> files;           ///< absolute paths of the files found, loaded
+  /// For the error of a glass found nowhere: where the catalogues were looked for.
+  std::string where_looked() const {
+    std::string text;
+    if (!files.empty()) text += "; loaded " + joined(files, ", ");
+    if (!missing.empty()) {
+      std::vector<std::string> names;
+      for (const auto& m : missing) names.push_back(m + ".agf");
+      text += "; " + joined(names, ", ") + " not found in " +
+              (searched.empty() ? std::string("any directory") : joined(searched, ", ")) +
+              " (the file's directory, --glass-catalog-dir, POLYOPT_AGF_PATH)";
+    }
+    return text;
+  }
+};
+
+GlassCatalogs load_named_catalogs(const std::vector<std::string>& makers, const std::string& where) {
+  GlassCatalogs c;
+  if (where != "<stdin>") {
+    const std::string dir = std::filesystem::path(where).parent_path().string();
+    c.searched.push_back(dir.empty() ? "." : dir);
+  }
+  for (const std::string& dir : glass_catalog_dirs()) c.searched.push_back(dir);
+  for (const std::string& maker : makers) {
+    std::string file;
+    for (const std::string& dir : c.searched)
+      if (!(file = find_agf_file(dir, maker)).empty()) break;
+    if (file.empty()) {
+      c.missing.push_back(maker);
+      continue;
+    }
+    load_glass_catalog(file);
+    c.found.push_back(maker);
+    std::error_code ec;
+    const std::filesystem::path absolute = std::filesystem::absolute(file, ec);
+    c.files.push_back(ec ? file : absolute.lexically_normal().string());
+  }
+  return c;
+}
+
 }  // namespace
 
 ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
@@ -70,6 +121,7 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
   d.format = "Zemax .zmx";
   double unit = 1.0;
   std::vector<std::string> makers;
+  std::size_t gcat_line = 0;
   std::map<int, double> wavelengths_um;
   int primary_wavelength = 1;
   int field_type = 0;
@@ -86,6 +138,7 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
     std::vector<std::string> glass;  // the GLAS record's words
     std::size_t glass_line_number = 0;
     double clear_radius = 0;
+    double obscuration = 0;
     std::vector<double> parm;
   };
   std::vector<Raw> raw;
@@ -133,6 +186,7 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
       d.f_number = number(1);
     } else if (key == "GCAT") {
       makers.assign(words.begin() + 1, words.end());
+      gcat_line = line_number;
     } else if (key == "FTYP") {
       field_type = whole_number(number(2), "FTYP's field type", at);
     } else if (key == "XFLN" || key == "YFLN") {
@@ -181,11 +235,22 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
       current().s.semi_diameter = number(1);
     } else if (key == "CLAP" || key == "FLAP") {
       Raw& r = current();
-      if (key == "CLAP" && number(1) > 0)
-        throw Error(at, fmt::format("CLAP with an inner radius of {} is an annular aperture (a central "
-                                    "obscuration), which polyopt cannot import yet",
-                                    words[1]));
+      // CLAP r1 r2: clear between the radii, so an inner radius is a central obscuration.
+      if (key == "CLAP" && number(1) > 0) r.obscuration = number(1);
       r.clear_radius = number(2);
+    } else if (key == "OBSC") {
+      // A circular obscuration, OBSC r1 r2: opaque between the radii; from the centre, a disc.
+      if (number(1) != 0.0)
+        throw Error(at, fmt::format("OBSC with a minimum radius of {} is a ring-shaped obscuration, which polyopt "
+                                    "cannot import (a centred disc, OBSC 0 R, it can)",
+                                    words[1]));
+      if (!(number(2) > 0))
+        throw Error(at, fmt::format("OBSC: the obscuration's radius must be > 0, got {}", words[2]));
+      current().obscuration = number(2);
+    } else if (key == "OBDC") {
+      // The decentre of a surface's aperture: only a centred one can be imported.
+      if ((words.size() > 1 && number(1) != 0.0) || (words.size() > 2 && number(2) != 0.0))
+        throw Error(at, "OBDC is a decentred aperture or obscuration, which polyopt cannot import");
     } else if (key == "STOP") {
       current().stop = true;
     } else {
@@ -205,6 +270,21 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
       throw Error(where + ": " + raw.front().s.origin,
                   fmt::format("the object distance (DISZ) must be > 0 or INFINITY, got {}", raw.front().s.thickness));
   }
+  // The catalogues GCAT names, loaded where found, before the glasses are looked up.
+  const GlassCatalogs catalogs = load_named_catalogs(makers, where);
+  d.glass_catalogs = catalogs.files;
+  if (!makers.empty()) {
+    std::string said = fmt::format("GCAT (line {}) {}: ", gcat_line, joined(makers, " "));
+    std::vector<std::string> found;
+    for (std::size_t k = 0; k < catalogs.found.size(); ++k)
+      found.push_back(catalogs.found[k] + " from " + catalogs.files[k]);
+    if (!found.empty()) said += "loaded " + joined(found, ", ");
+    if (!catalogs.missing.empty())
+      said += std::string(found.empty() ? "" : "; ") + "no " + joined(catalogs.missing, ", ") + " catalogue in " +
+              (catalogs.searched.empty() ? std::string("any directory") : joined(catalogs.searched, ", ")) +
+              ": their glasses are looked up in polyopt's built-in catalogue";
+    d.warnings.push_back(said);
+  }
   // The surfaces between object and image.
   nlohmann::ordered_json medium = "air";
   for (std::size_t i = 1; i + 1 < raw.size(); ++i) {
@@ -213,6 +293,7 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
     s.radius = r.curvature != 0.0 ? unit / r.curvature : 0.0;
     s.thickness *= unit;
     s.semi_diameter = (r.clear_radius > 0 ? r.clear_radius : r.s.semi_diameter) * unit;
+    s.obscuration = r.obscuration * unit;
     for (std::size_t k = 1; k < r.parm.size(); ++k)
       s.aspheric.push_back(r.parm[k] * std::pow(unit, 1.0 - 2.0 * static_cast<double>(k + 1)));
     while (!s.aspheric.empty() && s.aspheric.back() == 0.0) s.aspheric.pop_back();
@@ -243,7 +324,7 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
         std::string cats;
         for (const auto& m : makers) cats += (cats.empty() ? "" : " ") + m;
         throw Error(at, "glass '" + name + "' is in none of the catalogues (GCAT " + cats +
-                            ") nor in polyopt's built-in catalogue" + glass_suggestion(name));
+                            ") nor in polyopt's built-in catalogue" + catalogs.where_looked() + glass_suggestion(name));
       }
     }
     s.material = medium;
