@@ -48,6 +48,7 @@ add_library(polyopt STATIC
   src/optics/tracer.cpp
   src/optics/elements.cpp
   src/optics/paraxial.cpp
+  src/optics/ghost.cpp
   src/compile/prescription.cpp
   src/compile/import/lens_import.cpp
   src/compile/import/lens_draft.cpp
@@ -134,6 +135,8 @@ if(POLYOPT_BUILD_TESTS)
     tests/optics/agf_catalog_test.cpp
     tests/optics/ray_transfer_test.cpp
     tests/optics/tracer_test.cpp
+    tests/optics/coating_test.cpp
+    tests/optics/ghost_test.cpp
     tests/optics/elements_test.cpp
     tests/optics/paraxial_test.cpp
     tests/optics/supplement_example_test.cpp

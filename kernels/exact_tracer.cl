@@ -45,6 +45,11 @@ typedef REAL real;
 #define S_COEFFICIENTS 18
 #define MAX_ASPHERIC 8
 #define MAX_COEFFICIENTS 22
+#define MAX_EXTINCTION 64
+#define MEDIUM_REALS (1 + 2 * MAX_EXTINCTION)
+#define MAX_LAYERS 16
+#define COATING_REALS (1 + 2 * MAX_LAYERS)
+#define FAR_SIDE_REALS (1 + 2 + MAX_COEFFICIENTS)
 
 #define PROFILE_CYLINDRICAL_X 1
 #define PROFILE_CYLINDRICAL_Y 2
@@ -104,6 +109,90 @@ real refractive_index(__global const real* m, real lambda_nm) {
   return NAN;
 }
 
+// Absorption coefficient alpha = 4 pi k / lambda (1/mm, lambda in mm) of the medium record `m`
+// (a count, then (lambda in um, k) pairs in ascending lambda; count 0 = transparent): k linear
+// between the table's wavelengths, constant beyond its ends, as in src/optics/material.h.
+real absorption_coefficient(__global const real* m, real lambda_nm) {
+  const int count = min((int)m[0], MAX_EXTINCTION);
+  if (count <= 0) return R(0.0);
+  __global const real* e = m + 1;
+  const real L = lambda_nm * R(1e-3);
+  real k;
+  if (L <= e[0]) {
+    k = e[1];
+  } else if (L >= e[2 * (count - 1)]) {
+    k = e[2 * count - 1];
+  } else {
+    int j = 1;
+    while (e[2 * j] <= L) ++j;
+    const real l0 = e[2 * (j - 1)], k0 = e[2 * (j - 1) + 1], l1 = e[2 * j], k1 = e[2 * j + 1];
+    k = k0 + (L - l0) * ((k1 - k0) / (l1 - l0));
+  }
+  return k * R(12.566370614359172) / (lambda_nm * R(1e-6));
+}
+
+// Complex numbers for the thin-film matrices.
+typedef struct {
+  real re, im;
+} complex_real;
+
+complex_real c_make(real re, real im) {
+  complex_real z;
+  z.re = re;
+  z.im = im;
+  return z;
+}
+complex_real c_add(complex_real a, complex_real b) { return c_make(a.re + b.re, a.im + b.im); }
+complex_real c_mul(complex_real a, complex_real b) {
+  return c_make(a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re);
+}
+complex_real c_div(complex_real a, complex_real b) {
+  const real d = b.re * b.re + b.im * b.im;
+  return c_make((a.re * b.re + a.im * b.im) / d, (a.im * b.re - a.re * b.im) / d);
+}
+complex_real c_scale(complex_real a, real s) { return c_make(a.re * s, a.im * s); }
+// The root of a real number: imaginary for a negative one (an evanescent wave).
+complex_real c_sqrt_of_real(real x) { return x >= R(0.0) ? c_make(sqrt(x), R(0.0)) : c_make(R(0.0), sqrt(-x)); }
+complex_real c_cos(complex_real z) { return c_make(cos(z.re) * cosh(z.im), -sin(z.re) * sinh(z.im)); }
+complex_real c_sin(complex_real z) { return c_make(sin(z.re) * cosh(z.im), cos(z.re) * sinh(z.im)); }
+
+// Power transmittance of one polarisation (p != 0: p) through the coating record `coat` (a
+// layer count, then (index, thickness in nm) pairs) from index n1 into n2, by the product of the
+// layers' characteristic matrices [[cos d, i sin d / eta], [i eta sin d, cos d]]:
+// T = 4 eta0 eta_sub / |eta0 B + C|^2 with [B, C] = M [1, eta_sub]; the reflectance
+// |(eta0 B - C) / (eta0 B + C)|^2 in *reflectance.
+real film_power(__global const real* coat, real n1, real n2, real cos_i, real cos_t, real lambda_nm, int p,
+                real* reflectance) {
+  const int count = min((int)coat[0], MAX_LAYERS);
+  const real sin2_i = R(1.0) - cos_i * cos_i;
+  const real eta0 = p ? n1 / cos_i : n1 * cos_i;
+  const real eta_sub = p ? n2 / cos_t : n2 * cos_t;
+  const complex_real one = c_make(R(1.0), R(0.0)), zero = c_make(R(0.0), R(0.0)), i_unit = c_make(R(0.0), R(1.0));
+  complex_real m11 = one, m12 = zero, m21 = zero, m22 = one;
+  for (int j = 0; j < count; ++j) {
+    const real n = coat[1 + 2 * j], d = coat[2 + 2 * j];
+    real cos2 = R(1.0) - (n1 / n) * (n1 / n) * sin2_i;
+    if (cos2 == R(0.0)) cos2 = R(1e-30);  // off the layer's critical angle, where 0 / 0
+    const complex_real cos_j = c_sqrt_of_real(cos2);
+    const complex_real delta = c_scale(cos_j, R(6.283185307179586) * n * d / lambda_nm);
+    const complex_real eta = p ? c_div(c_make(n, R(0.0)), cos_j) : c_scale(cos_j, n);
+    const complex_real a = c_cos(delta);
+    const complex_real b = c_div(c_mul(i_unit, c_sin(delta)), eta);
+    const complex_real c = c_mul(c_mul(i_unit, eta), c_sin(delta));
+    const complex_real n11 = c_add(c_mul(m11, a), c_mul(m12, c)), n12 = c_add(c_mul(m11, b), c_mul(m12, a));
+    const complex_real n21 = c_add(c_mul(m21, a), c_mul(m22, c)), n22 = c_add(c_mul(m21, b), c_mul(m22, a));
+    m11 = n11;
+    m12 = n12;
+    m21 = n21;
+    m22 = n22;
+  }
+  const complex_real B = c_add(m11, c_scale(m12, eta_sub)), C = c_add(m21, c_scale(m22, eta_sub));
+  const complex_real sum = c_add(c_scale(B, eta0), C), difference = c_add(c_scale(B, eta0), c_scale(C, R(-1.0)));
+  const real sum2 = sum.re * sum.re + sum.im * sum.im;
+  *reflectance = (difference.re * difference.re + difference.im * difference.im) / sum2;
+  return R(4.0) * eta0 * eta_sub / sum2;
+}
+
 // The sag z(r2) of a conic plus even asphere, and dz/d(r2) in `slope`; NaN outside the conic.
 real sag(real c, real k, int n_aspheric, __global const real* A, real r2, real* slope) {
   const real root = sqrt(R(1.0) - (R(1.0) + k) * c * c * r2);
@@ -129,7 +218,9 @@ void write_blocked(__global real* out, int reason, int surface) {
   out[7] = (real)surface;
 }
 
-__kernel void trace_exact(__global const real* surfaces, int n_surfaces, real image_distance,
+__kernel void trace_exact(__global const real* surfaces, __global const real* media,
+                          __global const real* coatings, __global const real* far_sides, int n_surfaces,
+                          real image_distance,
                           int lambert, __global const real* rays_in, __global real* rays_out,
                           int n_rays) {
   const int gid = (int)get_global_id(0);
@@ -148,6 +239,8 @@ __kernel void trace_exact(__global const real* surfaces, int n_surfaces, real im
   real dz = sqrt(R(1.0) - dx * dx - dy * dy);
   real n1 = R(1.0);  // air before the first surface
   real transmittance = R(1.0);
+  // The geometric path in the medium before the current surface, from the previous hit point.
+  real path = R(0.0);
 
   for (int i = 0; i < n_surfaces; ++i) {
     __global const real* s = surfaces + (size_t)i * SURFACE_REALS;
@@ -210,6 +303,11 @@ __kernel void trace_exact(__global const real* surfaces, int n_surfaces, real im
       }
     }
     const real px = x + t * dx, py = y + t * dy, pz = t * dz;
+    // Beer-Lambert over the path through the medium before this surface (hit to hit).
+    if (i > 0) {
+      const real alpha = absorption_coefficient(media + (size_t)(i - 1) * MEDIUM_REALS, lambda_nm);
+      if (alpha != R(0.0)) transmittance *= exp(-alpha * (path + t));
+    }
 
     // The rim (or the stop) at the real intersection point; a point exactly on it passes.
     if (px * px + py * py > semi_diameter * semi_diameter) {
@@ -238,6 +336,22 @@ __kernel void trace_exact(__global const real* surfaces, int n_surfaces, real im
       const real mu = dx * Nx + dy * Ny + dz * Nz;
 
       if (reflect) {
+        // A ghost's reflection off an interface: its reflectance against the far side's medium
+        // (all of the light beyond the critical angle).
+        __global const real* far_side = far_sides + (size_t)i * FAR_SIDE_REALS;
+        if (far_side[0] != R(0.0)) {
+          const real n_far = refractive_index(far_side + 1, lambda_nm);
+          const real cos_i = fabs(mu);
+          const real cos2_t = R(1.0) - (n1 / n_far) * (n1 / n_far) * (R(1.0) - mu * mu);
+          if (cos2_t > R(0.0)) {
+            const real cos_t = sqrt(cos2_t);
+            __global const real* coat = coatings + (size_t)i * COATING_REALS;
+            real rs, rp;
+            film_power(coat, n1, n_far, cos_i, cos_t, lambda_nm, 0, &rs);
+            film_power(coat, n1, n_far, cos_i, cos_t, lambda_nm, 1, &rp);
+            transmittance *= (rs + rp) * R(0.5);
+          }
+        }
         dx -= R(2.0) * mu * Nx;
         dy -= R(2.0) * mu * Ny;
         dz -= R(2.0) * mu * Nz;
@@ -251,9 +365,17 @@ __kernel void trace_exact(__global const real* surfaces, int n_surfaces, real im
         }
         const real cos_t = sqrt(k2);
         const real cos_i = fabs(mu);
-        const real rs = (n1 * cos_i - n2 * cos_t) / (n1 * cos_i + n2 * cos_t);
-        const real rp = (n2 * cos_i - n1 * cos_t) / (n2 * cos_i + n1 * cos_t);
-        transmittance *= R(1.0) - (rs * rs + rp * rp) * R(0.5);
+        __global const real* coat = coatings + (size_t)i * COATING_REALS;
+        if (coat[0] > R(0.0)) {
+          real unused;
+          transmittance *= (film_power(coat, n1, n2, cos_i, cos_t, lambda_nm, 0, &unused) +
+                            film_power(coat, n1, n2, cos_i, cos_t, lambda_nm, 1, &unused)) *
+                           R(0.5);
+        } else {
+          const real rs = (n1 * cos_i - n2 * cos_t) / (n1 * cos_i + n2 * cos_t);
+          const real rp = (n2 * cos_i - n1 * cos_t) / (n2 * cos_i + n1 * cos_t);
+          transmittance *= R(1.0) - (rs * rs + rp * rp) * R(0.5);
+        }
         const real g = (mu >= R(0.0) ? cos_t : -cos_t) - eta * mu;
         dx = eta * dx + g * Nx;
         dy = eta * dy + g * Ny;
@@ -264,6 +386,7 @@ __kernel void trace_exact(__global const real* surfaces, int n_surfaces, real im
     // On to the next vertex plane (the image plane after the last surface).
     const real next = i + 1 < n_surfaces ? s[S_THICKNESS] : image_distance;
     const real advance = (next - pz) / dz;
+    path = advance;
     x = px + advance * dx;
     y = py + advance * dy;
     if (!isfinite(x) || !isfinite(y)) {
@@ -272,6 +395,11 @@ __kernel void trace_exact(__global const real* surfaces, int n_surfaces, real im
       return;
     }
     n1 = n2;
+  }
+  if (n_surfaces > 0) {
+    // ... and through the medium after the last surface to the image plane.
+    const real alpha = absorption_coefficient(media + (size_t)(n_surfaces - 1) * MEDIUM_REALS, lambda_nm);
+    if (alpha != R(0.0)) transmittance *= exp(-alpha * path);
   }
   if (n_surfaces == 0) {
     const real advance = image_distance / dz;

@@ -23,7 +23,9 @@ struct CompileCommand final : Command {
   std::string lens_path, out_dir = ".";
   CompileFlags flags;
   double target_um = 0;
-  bool as_json = false;
+  bool as_json = false, ghosts = false;
+  int max_ghosts = 0;
+  double min_intensity = 0;
   std::string targets = "opencl";
   void setup(CLI::App* app) override {
     app->add_option("LENS.json", lens_path, "Lens prescription")->required();
@@ -37,6 +39,14 @@ struct CompileCommand final : Command {
                     "field is at most this")
         ->check(CLI::PositiveNumber);
     app->add_flag("--json", as_json, "Print the summary as JSON");
+    app->add_flag("--ghosts", ghosts,
+                  "Also compile every two-reflection ghost (reflect at surface j, then at i < j) as its own system, "
+                  "written as NAME.ghost_J_I.poly and its code");
+    app->add_option("--max-ghosts", max_ghosts, "With --ghosts: keep only this many of the brightest (default all)")
+        ->check(CLI::NonNegativeNumber);
+    app->add_option("--min-intensity", min_intensity,
+                    "With --ghosts: skip the ghosts whose axis-ray transmittance is below this (default 0)")
+        ->check(CLI::NonNegativeNumber);
   }
 
   /// The cheapest system that meets --target-um: degree by degree, Taylor (unless --fit) before a
@@ -79,14 +89,31 @@ struct CompileCommand final : Command {
       c = compile_lens(lens, flags.options());
       a = standard_accuracy(lens, c, 2000);
     }
+    if (!ghosts && (max_ghosts > 0 || min_intensity > 0))
+      throw Error(max_ghosts > 0 ? "--max-ghosts" : "--min-intensity", "needs --ghosts");
+    // The ghosts as the main system was made (--target-um may have chosen its degree and method).
+    CompileOptions ghost_options = flags.options();
+    ghost_options.degree = c.degree;
+    ghost_options.fit = c.domain.fitted;
+    const std::vector<CompiledGhost> ghost_systems =
+        ghosts ? compile_ghosts(lens, ghost_options, min_intensity, max_ghosts) : std::vector<CompiledGhost>{};
     const std::string name = stem_of(lens_path);
-    const std::string blob_path = out_dir + "/" + name + ".poly";
     // Everything is generated before anything is written, so a failure leaves no file behind.
-    std::vector<std::pair<std::string, std::string>> files{{blob_path, write_blob(c)}};
-    EmitOptions eo;
-    eo.c_header_name = name + ".h";
-    for (Target t : chosen)
-      for (const EmittedFile& f : emit_target(c, t, eo)) files.emplace_back(out_dir + "/" + name + f.extension, f.text);
+    std::vector<std::pair<std::string, std::string>> files;
+    auto generate = [&](const CompiledLens& system, const std::string& stem) {
+      files.emplace_back(out_dir + "/" + stem + ".poly", write_blob(system));
+      EmitOptions eo;
+      eo.c_header_name = stem + ".h";
+      for (Target t : chosen)
+        for (const EmittedFile& f : emit_target(system, t, eo))
+          files.emplace_back(out_dir + "/" + stem + f.extension, f.text);
+    };
+    generate(c, name);
+    std::vector<std::string> ghost_stems;
+    for (const CompiledGhost& g : ghost_systems) {
+      ghost_stems.push_back(fmt::format("{}.ghost_{}_{}", name, g.path.first, g.path.second));
+      generate(g.system, ghost_stems.back());
+    }
     std::vector<std::string> written;
     for (const auto& [path, text] : files) {
       write_file_atomically(path, text);
@@ -129,6 +156,17 @@ struct CompileCommand final : Command {
         j["domain"] = json{{"lo", lo}, {"hi", hi}};
       }
       j["accuracy"] = accuracy_json(a);
+      if (ghosts) {
+        json list = json::array();
+        for (std::size_t k = 0; k < ghost_systems.size(); ++k) {
+          const CompiledGhost& g = ghost_systems[k];
+          list.push_back(json{{"surfaces", {g.path.first, g.path.second}},
+                              {"terms", total_terms(g.system)},
+                              {"intensity", g.intensity},
+                              {"blob", out_dir + "/" + ghost_stems[k] + ".poly"}});
+        }
+        j["ghosts"] = list;
+      }
       j["outputs"] = written;
       std::cout << j.dump(2) << "\n";
       return 0;
@@ -153,6 +191,12 @@ struct CompileCommand final : Command {
         "(0-80 % field: RMS {:.3g} um; 80-100 %: {:.3g} um); vignetting agreement {:.2f} %\n",
         a.rays, a.both_valid, a.all.rms_position_um, a.all.p99_position_um, a.all.max_position_um,
         a.inner.rms_position_um, a.zones[2].rms_position_um, 100 * a.vignetting_agreement);
+    if (ghosts) {
+      fmt::print("  ghosts: {} compiled (reflect at j, then at i)\n", ghost_systems.size());
+      for (const CompiledGhost& g : ghost_systems)
+        fmt::print("    [{}, {}]: intensity {:.3g} on axis, {} terms\n", g.path.first, g.path.second, g.intensity,
+                   total_terms(g.system));
+    }
     std::string list;
     for (std::size_t k = 0; k < written.size(); ++k)
       list += (k == 0 ? "" : k + 1 == written.size() ? " and " : ", ") + written[k];

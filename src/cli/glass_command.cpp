@@ -18,6 +18,21 @@ struct GlassCommand final : Command {
     app->add_option("--wavelength", wavelength, "Wavelength in nm (default the d line, 587.5618)");
     app->add_flag("--list", list, "List the catalogue");
   }
+  /// The absorption data the tracers use for `m`: alpha at a few wavelengths, or that there are none.
+  void print_absorption(const OpticalMaterial& m) const {
+    if (!m.absorbs()) {
+      fmt::print("absorption: no extinction data in the catalogue; taken as transparent (alpha = 0)\n");
+      return;
+    }
+    const auto& table = m.extinction();
+    fmt::print("absorption: extinction k from the catalogue's internal transmittance, {} wavelengths {:g} to {:g} nm\n",
+               table.size(), table.front().first * 1e3, table.back().first * 1e3);
+    for (const double lambda : {400.0, 450.0, 500.0, 550.0, 600.0, 650.0, 700.0, wavelength}) {
+      const double alpha = m.absorption_coefficient(lambda);
+      fmt::print("  {:g} nm: alpha = {:.4g} /mm, internal transmittance over 10 mm {:.4f}\n", lambda, alpha,
+                 m.internal_transmittance(lambda, 10.0));
+    }
+  }
   int run() override {
     if (list) {
       for (const auto& m : OpticalMaterial::catalogue())
@@ -32,6 +47,7 @@ struct GlassCommand final : Command {
     fmt::print("{}{}: n({} nm) = {:.6f}; nd = {:.6f}, vd = {:.2f}; valid {:g} to {:g} nm\n",
                m.maker().empty() ? "" : m.maker() + ":", m.name(), wavelength, m.get_index(wavelength), m.nd(), m.vd(),
                m.min_lambda_nm(), m.max_lambda_nm());
+    print_absorption(m);
     return 0;
   }
 };

@@ -10,6 +10,7 @@
 #include "compile/prescription.h"
 #include "device/opencl_host.h"
 #include "device/validate.h"
+#include "optics/ghost.h"
 
 namespace polyopt::cli {
 namespace {
@@ -34,7 +35,7 @@ struct ValidateCommand final : Command {
   std::string lens_path, device;
   CompileFlags flags;
   int rays = 4000;
-  bool as_json = false, double_precision = false;
+  bool as_json = false, double_precision = false, ghosts = false;
   double max_rms = NAN, max_rms_80 = NAN, max_p99 = NAN, max_error = NAN, min_agreement = NAN;
   void setup(CLI::App* app) override {
     app->add_option("LENS.json", lens_path, "Lens prescription")->required();
@@ -43,6 +44,8 @@ struct ValidateCommand final : Command {
     app->add_option("--device", device, "OpenCL device: P:D, or part of its name (default: PoCL's CPU)");
     app->add_flag("--double", double_precision, "Run the polynomial kernel in double (default float)");
     app->add_flag("--json", as_json, "Print the report as JSON");
+    app->add_flag("--ghosts", ghosts,
+                  "Also validate every two-reflection ghost's system against the exact kernel following its path");
     app->add_option("--max-rms-um", max_rms, "Fail (exit 1) when the RMS position error exceeds this");
     app->add_option("--max-rms-80-um", max_rms_80, "Fail when the RMS error over 0-80 % of the field exceeds this");
     app->add_option("--max-p99-um", max_p99, "Fail when the 99th percentile position error exceeds this");
@@ -59,9 +62,25 @@ struct ValidateCommand final : Command {
     vo.double_precision = double_precision;
     const ValidationReport r = validate_lens(lens, vo, context);
     const Accuracy& a = r.accuracy;
+    // Each ghost: its unfolded lens compiled and checked like the lens itself.
+    std::vector<std::pair<GhostPath, ValidationReport>> ghost_reports;
+    if (ghosts) {
+      if (vo.compile.reverse) throw Error("--ghosts", "ghosts are validated object -> image only, not with --reverse");
+      for (const GhostPath& path : ghost_paths(lens))
+        ghost_reports.emplace_back(path, validate_lens(ghost_lens(lens, path), vo, context));
+    }
     if (as_json) {
       json j = validation_json(r);
       j["stop_surface"] = aperture_stop(lens);
+      if (ghosts) {
+        json list = json::array();
+        for (const auto& [path, report] : ghost_reports) {
+          json g = validation_json(report);
+          g["surfaces"] = {path.first, path.second};
+          list.push_back(g);
+        }
+        j["ghosts"] = list;
+      }
       std::cout << j.dump(2) << "\n";
     } else {
       fmt::print("{}: {} of degree {}, {} variables, {} kernel on {}\n", r.lens, r.fitted ? "fit" : "Taylor expansion",
@@ -81,6 +100,14 @@ struct ValidateCommand final : Command {
       row("0-80 %", a.inner);
       if (std::isfinite(r.float_vs_double_max_um))
         fmt::print("  float kernel vs double kernel: at most {:.3g} um apart\n", r.float_vs_double_max_um);
+      if (ghosts) {
+        fmt::print("  ghosts ({}): rays that pass both, RMS and max position error, max dT\n", ghost_reports.size());
+        for (const auto& [path, report] : ghost_reports) {
+          const Accuracy& g = report.accuracy;
+          fmt::print("    [{}, {}]: {:>7} rays, RMS {:.4g} um, max {:.4g} um, max dT {:.3g}\n", path.first, path.second,
+                     g.both_valid, g.all.rms_position_um, g.all.max_position_um, g.all.max_transmittance);
+        }
+      }
     }
     std::vector<std::string> failures;
     auto check = [&](double limit, double value, const char* what) {

@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <map>
@@ -37,6 +38,31 @@ std::size_t total_terms(const CompiledLens& c) {
   return n;
 }
 
+std::vector<CompiledGhost> compile_ghosts(const Lens& lens, const CompileOptions& options, double min_intensity,
+                                          int max_ghosts) {
+  if (options.reverse) throw Error("--ghosts", "ghosts are compiled object -> image only, not with --reverse");
+  std::vector<CompiledGhost> ghosts;
+  for (const GhostPath& path : ghost_paths(lens)) {
+    CompiledGhost g;
+    g.path = path;
+    g.system = compile_lens(ghost_lens(lens, path), options);
+    const double axis[5] = {0, 0, 0, 0, 0};
+    g.intensity = g.system.modulation.evaluate(axis);
+    if (g.intensity >= min_intensity) ghosts.push_back(std::move(g));
+  }
+  if (max_ghosts > 0 && ghosts.size() > static_cast<std::size_t>(max_ghosts)) {
+    std::vector<CompiledGhost> brightest = std::move(ghosts);
+    std::stable_sort(brightest.begin(), brightest.end(),
+                     [](const CompiledGhost& a, const CompiledGhost& b) { return a.intensity > b.intensity; });
+    brightest.resize(static_cast<std::size_t>(max_ghosts));
+    std::stable_sort(brightest.begin(), brightest.end(), [](const CompiledGhost& a, const CompiledGhost& b) {
+      return std::pair(a.path.first, a.path.second) < std::pair(b.path.first, b.path.second);
+    });
+    ghosts = std::move(brightest);
+  }
+  return ghosts;
+}
+
 Lens reversed_lens(const Lens& lens, double image_distance_mm) {
   // Mirror z: z' = -z. Every sag changes sign (radius and A terms negate, k stays), the surfaces
   // come in the opposite order, and each medium after a surface is the one before it originally.
@@ -53,6 +79,8 @@ Lens reversed_lens(const Lens& lens, double image_distance_mm) {
     Surface s = o;
     s.radius = -o.radius;
     for (double& a : s.aspheric) a = -a;
+    // Light coming from the image side meets a coating's layers in the opposite order.
+    std::reverse(s.coating.layers.begin(), s.coating.layers.end());
     s.material = lens.medium_before(n - 1 - j);
     s.thickness = (n - 1 - j) > 0 ? lens.surfaces[n - 2 - j].thickness : 0.0;
     r.surfaces.push_back(s);
@@ -84,6 +112,12 @@ CompiledLens compile_with(const Lens& traced, const CompileOptions& options, dou
       n = Poly(m.get_index(lambda0));
     return cache.emplace(&m, n).first->second;
   };
+  // The wavelength, for the absorption and the coatings: the fifth variable, or lambda0.
+  Poly lambda;
+  if constexpr (N == 5)
+    lambda = Poly::variable(4, D, lambda0);
+  else
+    lambda = Poly(lambda0);
   CompiledLens out;
   const std::size_t stop_index = aperture_stop(traced);
   auto record = [&](std::size_t i, const Poly& hit_x, const Poly& hit_y) {
@@ -100,7 +134,7 @@ CompiledLens compile_with(const Lens& traced, const CompileOptions& options, dou
   };
   Poly transmittance;
   int at = -1;
-  const BlockReason reason = trace_lens(traced, ray, index, image_distance, record, transmittance, at);
+  const BlockReason reason = trace_lens(traced, ray, index, &lambda, image_distance, record, transmittance, at);
   if (reason != BlockReason::none)
     throw Error(fmt::format("the axis ray is blocked at surface {} ({}): the lens has no axis to expand about", at,
                             to_string(reason)));

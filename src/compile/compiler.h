@@ -3,8 +3,9 @@
 //  - main: (x, y, dx, dy[, lambda - lambda0]) on the plane z = 0 through the first vertex ->
 //    (x, y, dx, dy) on the image plane (with reverse: from the image plane to the first vertex
 //    plane, see docs/conventions.md);
-//  - modulation: M_F of the supplement's equation (6), the product of the Fresnel
-//    transmittances (times the Lambertian cosine at the image plane with lambert);
+//  - modulation: M_F of the supplement's equation (6), the product of the Fresnel (or coated)
+//    transmittances and the glasses' internal transmittances (docs/transmittance.md), times the
+//    Lambertian cosine at the image plane with lambert;
 //  - apertures: for every rim and the stop, the ray's position where it meets that surface, so
 //    each ray is tested per aperture at evaluation time (the supplement's M_1 and M_4).
 #pragma once
@@ -18,6 +19,7 @@
 
 #include "compile/sparse_poly.h"
 #include "compile/symmetric_form.h"
+#include "optics/ghost.h"
 #include "optics/paraxial.h"
 #include "optics/surface.h"
 #include "optics/tracer.h"
@@ -189,6 +191,21 @@ void check_wavelength(const Lens& lens, double lambda0_nm);
 /// Compiles `lens`. Throws Error on impossible options (degree out of range, reverse with mirrors)
 /// and on compiles the machine's memory cannot hold (check_compile_cost).
 CompiledLens compile_lens(const Lens& lens, const CompileOptions& options = {});
+
+/// One ghost (optics/ghost.h) compiled as its own system.
+struct CompiledGhost {
+  GhostPath path;
+  /// The ghost's transmittance on the axis ray (reflectances times transmittances and
+  /// absorption): how bright it is against the direct image's ~1, so renderers can skip it.
+  double intensity = 0;
+  CompiledLens system;
+};
+
+/// Compiles every two-reflection ghost of `lens` (ghost_paths) with `options` (not reverse), each
+/// a CompiledLens of the lens unfolded along its path (ghost_lens); keeps those of at least
+/// `min_intensity` and, with max_ghosts > 0, only that many of the brightest; in path order.
+std::vector<CompiledGhost> compile_ghosts(const Lens& lens, const CompileOptions& options, double min_intensity = 0,
+                                          int max_ghosts = 0);
 
 /// The lens as seen from the image side (surfaces reversed, z mirrored), for reverse tracing.
 Lens reversed_lens(const Lens& lens, double image_distance_mm);

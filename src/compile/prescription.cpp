@@ -170,10 +170,80 @@ OpticalMaterial parse_material(const json& v, const std::string& where, const st
   return OpticalMaterial::from_abbe(nd, vd);
 }
 
+/// One thin-film layer: its index ("index": n, or "material": "MgF2" or a catalogue glass, whose
+/// index is taken at the layer's wavelength) and its thickness ("thickness_nm", or
+/// "quarter_wave_nm": a quarter-wave layer at that wavelength).
+ThinFilmLayer parse_layer(const json& v, const std::string& where, const std::string& pointer) {
+  Fields f(v, where, pointer, {"index", "material", "thickness_nm", "quarter_wave_nm"});
+  if (f.has("index") == f.has("material")) f.fail(pointer, "give the layer's 'index' or its 'material' (one of them)");
+  if (f.has("thickness_nm") == f.has("quarter_wave_nm"))
+    f.fail(pointer, "give the layer's 'thickness_nm' or its 'quarter_wave_nm' (one of them)");
+  const double quarter_wave = f.has("quarter_wave_nm") ? f.positive("quarter_wave_nm") : NAN;
+  ThinFilmLayer layer;
+  if (f.has("index")) {
+    layer.index = f.number("index");
+    if (!(layer.index >= 1.0 && layer.index < 5.0))
+      f.fail(f.at("index"), "must be a refractive index between 1 and 5, got " + number_text(layer.index));
+  } else {
+    const std::string name = f.text("material");
+    std::string key;
+    for (const char c : name) key += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    if (key == "MGF2") {
+      layer.index = kMgF2Index;
+    } else {
+      try {
+        const OpticalMaterial m(name);
+        const double lambda = std::isnan(quarter_wave) ? kLambdaD : quarter_wave;
+        if (!m.in_range(lambda))
+          f.fail(f.at("material"), fmt::format("{} nm is outside the range of glass {} ({:g} to {:g} nm)",
+                                               number_text(lambda), m.name(), m.min_lambda_nm(), m.max_lambda_nm()));
+        layer.index = m.get_index(lambda);
+      } catch (const Error& e) {
+        if (e.where().empty())
+          f.fail(f.at("material"), std::string(e.what()) +
+                                       "; a coating layer is MgF2 (n = 1.38), "
+                                       "a catalogue glass, or {\"index\": n}");
+        throw;
+      }
+    }
+  }
+  if (f.has("thickness_nm")) {
+    layer.thickness_nm = f.number("thickness_nm");
+    if (!(layer.thickness_nm >= 0.0))
+      f.fail(f.at("thickness_nm"), "must be >= 0 nm, got " + number_text(layer.thickness_nm) + " nm");
+  } else {
+    layer.thickness_nm = quarter_wave_thickness_nm(layer.index, quarter_wave);
+  }
+  return layer;
+}
+
+/// A surface's coating: "none", one layer (parse_layer's keys), or {"layers": [layer, ...]}.
+Coating parse_coating(const json& v, const std::string& where, const std::string& pointer) {
+  Coating coating;
+  if (v.is_string() && v.get<std::string>() == "none") return coating;
+  if (!v.is_object())
+    throw Error(where + ": " + pointer,
+                "must be \"none\", a layer {\"material\": \"MgF2\", \"quarter_wave_nm\": 550} "
+                "or {\"layers\": [...]}, got " +
+                    describe(v));
+  if (!v.contains("layers")) {
+    coating.layers.push_back(parse_layer(v, where, pointer));
+    return coating;
+  }
+  Fields f(v, where, pointer, {"layers"});
+  const json& layers = f.get("layers");
+  if (!layers.is_array() || layers.empty())
+    f.fail(f.at("layers"),
+           "must be a non-empty array of layers {\"index\": n, \"thickness_nm\": t}, got " + describe(layers));
+  for (std::size_t i = 0; i < layers.size(); ++i)
+    coating.layers.push_back(parse_layer(layers[i], where, f.at("layers") + "/" + std::to_string(i)));
+  return coating;
+}
+
 Surface parse_surface(const json& v, const std::string& where, const std::string& pointer) {
   Fields f(v, where, pointer,
            {"radius", "thickness", "material", "semi_diameter", "stop", "conic", "aspheric", "cylindrical", "reflect",
-            "comment"});
+            "coating", "comment"});
   Surface s;
   s.stop = f.flag("stop");
   s.reflect = f.flag("reflect");
@@ -215,6 +285,12 @@ Surface parse_surface(const json& v, const std::string& where, const std::string
     s.material = parse_material(f.get("material"), where, f.at("material"));
   else if (!s.stop)
     f.require("material");
+  if (f.has("coating")) {
+    s.coating = parse_coating(f.get("coating"), where, f.at("coating"));
+    if (!s.coating.empty() && (s.stop || s.reflect))
+      f.fail(f.at("coating"), s.stop ? "the stop is not a glass surface: it takes no coating"
+                                     : "a mirror reflects everything here: it takes no coating");
+  }
   if (f.has("comment") && !f.get("comment").is_string())
     f.fail(f.at("comment"), "must be a string, got " + describe(f.get("comment")));
   return s;
@@ -314,7 +390,7 @@ Lens parse_lens(const std::string& text, const std::string& where) {
   }
   Fields f(doc, where, "",
            {"name", "source", "focal_length_mm", "focal_length_x_mm", "f_number", "wavelength_nm", "object_distance_mm",
-            "sensor", "notes", "glass_catalogs", "surfaces"});
+            "sensor", "notes", "glass_catalogs", "absorption", "surfaces"});
   // AGF catalogues named by the prescription, relative to its directory, before its glasses.
   if (f.has("glass_catalogs")) {
     const json& list = f.get("glass_catalogs");
@@ -349,6 +425,7 @@ Lens parse_lens(const std::string& text, const std::string& where) {
       f.fail("/object_distance_mm", "must be a distance in mm or \"infinity\", got " + describe(o));
     }
   }
+  if (f.has("absorption")) lens.absorption = f.flag("absorption");
   if (f.has("sensor")) {
     Fields s(f.get("sensor"), where, "/sensor", {"width_mm", "height_mm"});
     lens.sensor_width_mm = s.positive("width_mm");

@@ -24,9 +24,11 @@ std::vector<Real> convert(const std::vector<double>& values) {
 }
 
 template <class Real>
-std::vector<TraceResult> run_trace(OpenCLContext& context, const std::vector<double>& surfaces, int n_surfaces,
-                                   double image_distance, bool lambert, const std::vector<RayIn>& rays,
-                                   const std::string& options, DeviceTimings* timings) {
+std::vector<TraceResult> run_trace(OpenCLContext& context, const std::vector<double>& surfaces,
+                                   const std::vector<double>& media, const std::vector<double>& coatings,
+                                   const std::vector<double>& far_sides, int n_surfaces, double image_distance,
+                                   bool lambert, const std::vector<RayIn>& rays, const std::string& options,
+                                   DeviceTimings* timings) {
   DeviceTimings local;
   Kernel kernel = context.kernel(embedded_exact_tracer_kernel(), options, "trace_exact");
   local.build_ms = kernel.build_ms();
@@ -37,12 +39,16 @@ std::vector<TraceResult> run_trace(OpenCLContext& context, const std::vector<dou
     for (double value : {ray.x, ray.y, ray.dx, ray.dy, ray.lambda_nm}) rays_in.push_back(static_cast<Real>(value));
 
   const DeviceBuffer surface_buffer = context.upload(convert<Real>(surfaces), &local);
+  const DeviceBuffer media_buffer = context.upload(convert<Real>(media), &local);
+  const DeviceBuffer coating_buffer = context.upload(convert<Real>(coatings), &local);
+  const DeviceBuffer far_side_buffer = context.upload(convert<Real>(far_sides), &local);
   const DeviceBuffer in_buffer = context.upload(rays_in, &local);
   const DeviceBuffer out_buffer =
       context.create_buffer(rays.size() * kDeviceRayOutReals * sizeof(Real), CL_MEM_WRITE_ONLY);
   const cl_int n_rays = static_cast<cl_int>(rays.size());
-  kernel.set_args(surface_buffer, static_cast<cl_int>(n_surfaces), static_cast<Real>(image_distance),
-                  static_cast<cl_int>(lambert ? 1 : 0), in_buffer, out_buffer, n_rays);
+  kernel.set_args(surface_buffer, media_buffer, coating_buffer, far_side_buffer, static_cast<cl_int>(n_surfaces),
+                  static_cast<Real>(image_distance), static_cast<cl_int>(lambert ? 1 : 0), in_buffer, out_buffer,
+                  n_rays);
   local.kernel_ms = context.run(kernel, rays.size());
   const auto out = context.read<Real>(out_buffer, rays.size() * kDeviceRayOutReals, &local);
   if (timings) *timings += local;
@@ -96,6 +102,62 @@ std::vector<double> pack_surfaces(const Lens& lens) {
   return packed;
 }
 
+std::vector<double> pack_media(const Lens& lens) {
+  std::vector<double> packed(lens.surfaces.size() * kDeviceMediumReals, 0.0);
+  if (!lens.absorption) return packed;
+  for (std::size_t i = 0; i < lens.surfaces.size(); ++i) {
+    const auto& table = lens.surfaces[i].material.extinction();
+    if (table.size() > static_cast<std::size_t>(kDeviceMaxExtinction))
+      throw Error(surface_location(lens, i),
+                  "material " + lens.surfaces[i].material.name() + " has " + std::to_string(table.size()) +
+                      " extinction entries; the device tracer takes at most " + std::to_string(kDeviceMaxExtinction));
+    double* record = packed.data() + i * kDeviceMediumReals;
+    record[0] = static_cast<double>(table.size());
+    for (std::size_t j = 0; j < table.size(); ++j) {
+      record[1 + 2 * j] = table[j].first;
+      record[2 + 2 * j] = table[j].second;
+    }
+  }
+  return packed;
+}
+
+std::vector<double> pack_coatings(const Lens& lens) {
+  std::vector<double> packed(lens.surfaces.size() * kDeviceCoatingReals, 0.0);
+  for (std::size_t i = 0; i < lens.surfaces.size(); ++i) {
+    const auto& layers = lens.surfaces[i].coating.layers;
+    if (layers.size() > static_cast<std::size_t>(kDeviceMaxLayers))
+      throw Error(surface_location(lens, i), "a coating of " + std::to_string(layers.size()) +
+                                                 " layers; the device tracer takes at most " +
+                                                 std::to_string(kDeviceMaxLayers));
+    double* record = packed.data() + i * kDeviceCoatingReals;
+    record[0] = static_cast<double>(layers.size());
+    for (std::size_t j = 0; j < layers.size(); ++j) {
+      record[1 + 2 * j] = layers[j].index;
+      record[2 + 2 * j] = layers[j].thickness_nm;
+    }
+  }
+  return packed;
+}
+
+std::vector<double> pack_far_sides(const Lens& lens) {
+  std::vector<double> packed(lens.surfaces.size() * kDeviceFarSideReals, 0.0);
+  for (std::size_t i = 0; i < lens.surfaces.size(); ++i) {
+    const auto& far = lens.surfaces[i].far_side;
+    if (!far) continue;
+    const auto& coefficients = far->coefficients();
+    if (coefficients.size() > static_cast<std::size_t>(kDeviceMaxCoefficients))
+      throw Error(surface_location(lens, i), "material " + far->name() + " has " + std::to_string(coefficients.size()) +
+                                                 " coefficients; the device tracer takes at most " +
+                                                 std::to_string(kDeviceMaxCoefficients));
+    double* record = packed.data() + i * kDeviceFarSideReals;
+    record[0] = 1.0;
+    record[1] = static_cast<double>(static_cast<int>(far->formula()));
+    record[2] = static_cast<double>(coefficients.size());
+    for (std::size_t j = 0; j < coefficients.size(); ++j) record[3 + j] = coefficients[j];
+  }
+  return packed;
+}
+
 std::vector<TraceResult> trace_exact_device(OpenCLContext& context, const Lens& lens, const std::vector<RayIn>& rays,
                                             const TraceOptions& options, bool use_float, DeviceTimings* timings) {
   if (rays.empty()) return {};
@@ -110,12 +172,16 @@ std::vector<TraceResult> trace_exact_device(OpenCLContext& context, const Lens& 
   double image_distance = options.image_distance_mm;
   if (std::isnan(image_distance)) image_distance = lens.surfaces.empty() ? 0.0 : lens.surfaces.back().thickness;
 
+  const std::vector<double> media = pack_media(lens);
+  const std::vector<double> coatings = pack_coatings(lens);
+  const std::vector<double> far_sides = pack_far_sides(lens);
   const int n_surfaces = static_cast<int>(lens.surfaces.size());
   if (use_float)
-    return run_trace<cl_float>(context, surfaces, n_surfaces, image_distance, options.lambert, rays,
+    return run_trace<cl_float>(context, surfaces, media, coatings, far_sides, n_surfaces, image_distance,
+                               options.lambert, rays,
                                "-cl-std=CL1.2 -DREAL=float -cl-fp32-correctly-rounded-divide-sqrt", timings);
-  return run_trace<cl_double>(context, surfaces, n_surfaces, image_distance, options.lambert, rays, "-cl-std=CL1.2",
-                              timings);
+  return run_trace<cl_double>(context, surfaces, media, coatings, far_sides, n_surfaces, image_distance,
+                              options.lambert, rays, "-cl-std=CL1.2", timings);
 }
 
 }  // namespace polyopt

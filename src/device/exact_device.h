@@ -17,6 +17,30 @@ constexpr int kDeviceRayOutReals = 8;
 constexpr int kDeviceMaxAspheric = 8;       ///< A4 ... A18
 constexpr int kDeviceMaxCoefficients = 22;  ///< material coefficients per surface
 
+constexpr int kDeviceMaxExtinction = 64;  ///< entries of a medium's extinction table
+constexpr int kDeviceMediumReals = 1 + 2 * kDeviceMaxExtinction;
+
+/// The absorption of the medium after each surface as kDeviceMediumReals doubles: the number of
+/// extinction-table entries (0 for a transparent medium, and for every medium when
+/// lens.absorption is off), then (lambda in um, k) pairs. Throws Error for a table of more than
+/// 64 entries.
+std::vector<double> pack_media(const Lens& lens);
+
+constexpr int kDeviceMaxLayers = 16;  ///< thin-film layers per coating
+constexpr int kDeviceCoatingReals = 1 + 2 * kDeviceMaxLayers;
+
+/// Each surface's coating as kDeviceCoatingReals doubles: the number of layers (0 = uncoated),
+/// then (index, thickness in nm) pairs in the order the light meets them. Throws Error for a
+/// coating of more than 16 layers.
+std::vector<double> pack_coatings(const Lens& lens);
+
+constexpr int kDeviceFarSideReals = 3 + kDeviceMaxCoefficients;
+
+/// For each surface, the medium on the far side of a ghost's partial reflection
+/// (Surface::far_side) as kDeviceFarSideReals doubles: 1 and the material's formula, coefficient
+/// count and coefficients as in the surface record; all 0 for every other surface.
+std::vector<double> pack_far_sides(const Lens& lens);
+
 /// The lens as 40 doubles per surface. Throws Error when a surface has more than 8 aspheric
 /// terms or its material more than 22 coefficients.
 std::vector<double> pack_surfaces(const Lens& lens);

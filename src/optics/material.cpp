@@ -258,23 +258,7 @@ OpticalMaterial OpticalMaterial::from_abbe(double nd, double vd) {
 double OpticalMaterial::internal_transmittance(double lambda_nm, double path_mm) const {
   assert(lambda_nm > 0.0 && path_mm >= 0.0);
   if (extinction_.empty()) return 1.0;
-  // k(L), linear in L between table entries and constant beyond its ends.
-  const double lambda_um = lambda_nm * 1e-3;
-  double k = 0.0;
-  if (lambda_um <= extinction_.front().first) {
-    k = extinction_.front().second;
-  } else if (lambda_um >= extinction_.back().first) {
-    k = extinction_.back().second;
-  } else {
-    const auto upper = std::upper_bound(extinction_.begin(), extinction_.end(), lambda_um,
-                                        [](double l, const std::pair<double, double>& e) { return l < e.first; });
-    const auto lower = upper - 1;
-    const double t = (lambda_um - lower->first) / (upper->first - lower->first);
-    k = lower->second + t * (upper->second - lower->second);
-  }
-  // Beer-Lambert with absorption coefficient 4 pi k / lambda, both lengths in mm.
-  constexpr double kPi = 3.14159265358979323846;
-  return std::exp(-4.0 * kPi * k * path_mm / (lambda_um * 1e-3));
+  return std::exp(-absorption_coefficient(lambda_nm) * path_mm);
 }
 
 std::vector<std::string> OpticalMaterial::catalogue_names() { return catalogue_data().qualified_names; }

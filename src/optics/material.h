@@ -15,7 +15,10 @@
 
 #include <cmath>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "poly/series.h"
 
 namespace polyopt {
 
@@ -68,8 +71,22 @@ class OpticalMaterial {
   double nd() const { return get_index(kLambdaD); }
   double vd() const { return (nd() - 1.0) / (get_index(kLambdaF) - get_index(kLambdaC)); }
 
-  /// Internal transmittance over `path_mm` of glass at `lambda_nm` from the catalogue's
-  /// extinction table (1 for materials without one).
+  /// Whether the catalogue gives this material an absorption (an extinction table); without one
+  /// it is taken as transparent (alpha = 0).
+  bool absorbs() const { return !extinction_.empty(); }
+  /// The extinction table: (lambda in micrometres, k), ascending in lambda; empty = transparent.
+  const std::vector<std::pair<double, double>>& extinction() const { return extinction_; }
+
+  /// Absorption coefficient alpha(lambda) = 4 pi k(lambda) / lambda, in 1/mm (lambda in mm), so
+  /// that light loses the fraction 1 - exp(-alpha l) of its power over a path of l mm (Beer-
+  /// Lambert). k is linear in lambda between the table's wavelengths and constant beyond its
+  /// ends; 0 without a table. For any number type: the table segment is the one holding the value
+  /// T is expanded about, so a polynomial in lambda gets that segment's linear k exactly.
+  template <class T>
+  T absorption_coefficient(const T& lambda_nm) const;
+
+  /// Internal transmittance exp(-alpha(lambda) path) over `path_mm` of glass at `lambda_nm`
+  /// (1 for materials without an extinction table).
   double internal_transmittance(double lambda_nm, double path_mm) const;
 
   /// A glass of a user catalogue (an AGF file): formula, coefficients (micrometres), range.
@@ -98,6 +115,28 @@ class OpticalMaterial {
 
   friend struct CatalogueLoader;
 };
+
+template <class T>
+T OpticalMaterial::absorption_coefficient(const T& lambda_nm) const {
+  constexpr double kPi = 3.14159265358979323846;
+  if (extinction_.empty()) return lambda_nm * 0.0;
+  // The segment [lower, upper] of the table about the expansion point; clamped at the ends.
+  const double lambda0_um = constant_part(lambda_nm) * 1e-3;
+  std::size_t upper = 0;
+  while (upper < extinction_.size() && extinction_[upper].first <= lambda0_um) ++upper;
+  T k = lambda_nm * 0.0;
+  if (upper == 0) {
+    k = k + extinction_.front().second;
+  } else if (upper == extinction_.size()) {
+    k = k + extinction_.back().second;
+  } else {
+    const auto& [l0, k0] = extinction_[upper - 1];
+    const auto& [l1, k1] = extinction_[upper];
+    k = k0 + (lambda_nm * 1e-3 - l0) * ((k1 - k0) / (l1 - l0));
+  }
+  // lambda in mm: lambda_nm * 1e-6.
+  return k * (4.0 * kPi) / (lambda_nm * 1e-6);
+}
 
 namespace detail {
 template <class T>

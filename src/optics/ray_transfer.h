@@ -30,6 +30,14 @@ template <class T>
 struct InterfaceHit {
   T x, y;           ///< where the ray meets the surface (for the rim test)
   T transmittance;  ///< Fresnel transmittance of this interface (1 for mirrors)
+  /// Geometric path lengths (mm) between the vertex plane and the intersection point: along the
+  /// incoming ray from its plane point to the hit, and along the outgoing ray from the hit to its
+  /// plane point (negative when the hit lies after the plane). With the propagation steps they
+  /// sum to the ray's path inside each medium.
+  T path_in, path_out;
+  /// Cosines of the angles of incidence and refraction with the normal (for a coating and a
+  /// ghost's reflectance; cos_t is 1 at mirrors, both are 1 at the stop).
+  T cos_i, cos_t;
 };
 
 namespace transfer {
@@ -59,15 +67,18 @@ BlockReason direction_z(const PlaneRay<T>& r, T& dz) {
   return BlockReason::none;
 }
 
-/// Moves the ray's plane by `distance` along z: x' = x + distance * dx / dz.
+/// Moves the ray's plane by `distance` along z: x' = x + distance * dx / dz. When `path` is given
+/// it receives the geometric length travelled, distance / dz (mm).
 template <class T>
-BlockReason propagate(PlaneRay<T>& r, double distance) {
+BlockReason propagate(PlaneRay<T>& r, double distance, T* path = nullptr) {
+  if (path) *path = r.x * 0.0;
   if (distance == 0.0) return BlockReason::none;
   T dz;
   if (auto b = direction_z(r, dz); b != BlockReason::none) return b;
   const T step = distance / dz;
   r.x = r.x + r.dx * step;
   r.y = r.y + r.dy * step;
+  if (path) *path = step;
   return BlockReason::none;
 }
 
@@ -117,6 +128,10 @@ BlockReason interface(const Surface& surface, PlaneRay<T>& r, const T& n1, const
   T dz;
   if (auto b = direction_z(r, dz); b != BlockReason::none) return b;
   hit.transmittance = dz * 0.0 + 1.0;
+  hit.path_in = dz * 0.0;
+  hit.path_out = hit.path_in;
+  hit.cos_i = hit.transmittance;
+  hit.cos_t = hit.transmittance;
   // The stop is a plane at its vertex, whatever else the surface says.
   const double c = surface.stop ? 0.0 : surface.curvature();
   const double mx = surface.profile == Profile::cylindrical_y ? 0.0 : 1.0;
@@ -172,6 +187,7 @@ BlockReason interface(const Surface& surface, PlaneRay<T>& r, const T& n1, const
   }
   hit.x = px;
   hit.y = py;
+  hit.path_in = t;  // the direction (dx, dy, dz) is a unit vector
   if (auto b = on_hit(px, py); b != BlockReason::none) return b;
   if (surface.stop) return BlockReason::none;
 
@@ -191,6 +207,7 @@ BlockReason interface(const Surface& surface, PlaneRay<T>& r, const T& n1, const
   const T mu = r.dx * nx + r.dy * ny + dz * nz;
 
   T ox, oy, oz;
+  hit.cos_i = sign_of(mu) * mu;
   if (surface.reflect) {
     ox = r.dx - 2.0 * mu * nx;
     oy = r.dy - 2.0 * mu * ny;
@@ -207,13 +224,15 @@ BlockReason interface(const Surface& surface, PlaneRay<T>& r, const T& n1, const
     oy = eta * r.dy + factor * ny;
     oz = eta * dz + factor * nz;
     // Fresnel, unpolarised: the mean of the s and p power transmittances.
-    const T cos_i = sign_of(mu) * mu;
+    const T& cos_i = hit.cos_i;
+    hit.cos_t = cos_t;
     const T rs = (n1 * cos_i - n2 * cos_t) / (n1 * cos_i + n2 * cos_t);
     const T rp = (n2 * cos_i - n1 * cos_t) / (n2 * cos_i + n1 * cos_t);
     hit.transmittance = 1.0 - 0.5 * (rs * rs + rp * rp);
   }
   // Back on the vertex plane along the new direction.
   const T back = pz / oz;
+  hit.path_out = -back;
   r.x = px - back * ox;
   r.y = py - back * oy;
   r.dx = ox;

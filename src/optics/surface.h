@@ -3,9 +3,11 @@
 // on the image side, each surface's material is the medium after it.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "optics/coating.h"
 #include "optics/material.h"
 
 namespace polyopt {
@@ -27,6 +29,11 @@ struct Surface {
   bool stop = false;         ///< the aperture stop (a plane with a radius)
   bool reflect = false;      ///< a mirror
   OpticalMaterial material;  ///< the medium after the surface
+  Coating coating;           ///< thin films on the surface (none by default: plain Fresnel)
+  /// A ghost's reflection (optics/ghost.h): with `reflect` set, the surface is an interface that
+  /// reflects part of the light, and the ray carries its reflectance (Fresnel, or the coating's)
+  /// against this medium on the far side. Empty for a prescription's mirrors (they reflect all).
+  std::optional<OpticalMaterial> far_side;
 
   double curvature() const { return radius == 0.0 ? 0.0 : 1.0 / radius; }
   /// Whether a ray meeting the surface at (x, y) passes its rim (a point exactly on it passes; NaN fails).
@@ -45,6 +52,10 @@ struct Lens {
   double sensor_width_mm = 36.0;
   double sensor_height_mm = 24.0;
   std::vector<Surface> surfaces;
+  /// Whether the glasses absorb: the transmittance includes each glass's internal transmittance
+  /// exp(-alpha(lambda) l) over the ray's path l in it (OpticalMaterial::absorption_coefficient).
+  /// The prescription's "absorption": false turns it off, for the results of before it existed.
+  bool absorption = true;
   /// The aperture stop of a lens with no surface marked `stop`: the rim that limits the axial
   /// beam (optics/paraxial.h, find_aperture_stop), found once when the lens is loaded; -1 = not
   /// determined yet (aperture_stop() then finds it).

@@ -42,8 +42,8 @@ TraceResult trace_exact(const Lens& lens, const RayIn& in, const TraceOptions& o
   };
   double transmittance = 1.0;
   int at = -1;
-  const BlockReason reason =
-      trace_lens(lens, ray, index, image_distance_of(lens, options.image_distance_mm), rims, transmittance, at);
+  const BlockReason reason = trace_lens(lens, ray, index, &lambda, image_distance_of(lens, options.image_distance_mm),
+                                        rims, transmittance, at);
   if (reason != BlockReason::none) return blocked(reason, at);
 
   out.x = ray.x;

@@ -34,7 +34,9 @@ struct RayIn {
 /// The ray on the image plane. Fields other than reason/surface are NaN when blocked.
 struct TraceResult {
   double x = NAN, y = NAN, dx = NAN, dy = NAN;
-  double transmittance = NAN;  ///< product of Fresnel transmittances (times cos at the image with lambert)
+  /// Product of the surfaces' Fresnel (or coated) transmittances and the glasses' internal
+  /// transmittances (docs/transmittance.md), times cos at the image with lambert.
+  double transmittance = NAN;
   BlockReason reason = BlockReason::none;
   int surface = -1;  ///< index of the blocking surface, -1 when none
   bool valid() const { return reason == BlockReason::none; }

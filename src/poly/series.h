@@ -49,6 +49,28 @@ inline std::vector<double> power(double x0, double a, int degree) {
   }
   return f;
 }
+/// Taylor coefficients of exp(x) about x0: exp(x0) / k!.
+inline std::vector<double> exponential(double x0, int degree) {
+  std::vector<double> f(degree + 1);
+  double c = std::exp(x0);
+  for (int k = 0; k <= degree; ++k) {
+    f[k] = c;
+    c /= k + 1;
+  }
+  return f;
+}
+/// Taylor coefficients of sin(x) (cosine = false) or cos(x) (cosine = true) about x0: the k-th
+/// derivative is sin or cos shifted by k quarter turns, over k!.
+inline std::vector<double> sinusoid(double x0, bool cosine, int degree) {
+  std::vector<double> f(degree + 1);
+  const double derivatives[4] = {std::sin(x0), std::cos(x0), -std::sin(x0), -std::cos(x0)};
+  double factorial = 1.0;
+  for (int k = 0; k <= degree; ++k) {
+    if (k > 0) factorial *= k;
+    f[k] = derivatives[(k + (cosine ? 1 : 0)) % 4] / factorial;
+  }
+  return f;
+}
 }  // namespace series
 
 /// 1 / p; p's constant term must be non-zero.
@@ -73,6 +95,22 @@ TruncPoly<S, N> pow(const TruncPoly<S, N>& p, double a) {
   const double p0 = static_cast<double>(p.constant_term());
   if (!(p0 > 0.0)) throw Error("real power of a polynomial whose constant term is not positive");
   return compose_series(p, series::power(p0, a, std::max(p.degree(), 0)));
+}
+
+/// exp(p), for any constant term.
+template <class S, int N>
+TruncPoly<S, N> exp(const TruncPoly<S, N>& p) {
+  return compose_series(p, series::exponential(static_cast<double>(p.constant_term()), std::max(p.degree(), 0)));
+}
+
+/// sin(p) and cos(p), for any constant term.
+template <class S, int N>
+TruncPoly<S, N> sin(const TruncPoly<S, N>& p) {
+  return compose_series(p, series::sinusoid(static_cast<double>(p.constant_term()), false, std::max(p.degree(), 0)));
+}
+template <class S, int N>
+TruncPoly<S, N> cos(const TruncPoly<S, N>& p) {
+  return compose_series(p, series::sinusoid(static_cast<double>(p.constant_term()), true, std::max(p.degree(), 0)));
 }
 
 template <class S, int N>

@@ -965,9 +965,23 @@ TEST_CASE("glass looks up an index and lists the catalogue", "[cli]") {
   const Run r = polyopt(dir, "glass N-BK7");
   REQUIRE(r.status == 0);
   const OpticalMaterial bk7("N-BK7");
-  CHECK(r.out == fmt::format("SCHOTT:N-BK7: n(587.5618 nm) = {:.6f}; nd = {:.6f}, vd = {:.2f}; valid {:g} to {:g} nm\n",
-                             bk7.get_index(587.5618), bk7.nd(), bk7.vd(), bk7.min_lambda_nm(), bk7.max_lambda_nm()));
+  CHECK(r.out.rfind(fmt::format("SCHOTT:N-BK7: n(587.5618 nm) = {:.6f}; nd = {:.6f}, vd = {:.2f}; valid {:g} to {:g} "
+                                "nm\nabsorption: extinction k from the catalogue's internal transmittance, {} "
+                                "wavelengths {:g} to {:g} nm\n",
+                                bk7.get_index(587.5618), bk7.nd(), bk7.vd(), bk7.min_lambda_nm(), bk7.max_lambda_nm(),
+                                bk7.extinction().size(), bk7.extinction().front().first * 1e3,
+                                bk7.extinction().back().first * 1e3),
+                    0) == 0);
   CHECK(r.out.find("= 1.516800;") != std::string::npos);
+  // The absorption the tracers use, at a few wavelengths.
+  CHECK(r.out.find(fmt::format("  400 nm: alpha = {:.4g} /mm, internal transmittance over 10 mm {:.4f}\n",
+                               bk7.absorption_coefficient(400.0), bk7.internal_transmittance(400.0, 10.0))) !=
+        std::string::npos);
+  // A glass the catalogue gives no absorption data for.
+  const Run clear = polyopt(dir, "glass OHARA:BSL7");
+  REQUIRE(clear.status == 0);
+  CHECK(clear.out.find("absorption: no extinction data in the catalogue; taken as transparent (alpha = 0)\n") !=
+        std::string::npos);
 
   const Run at = polyopt(dir, "glass SCHOTT:N-BK7 --wavelength 486.1327");
   REQUIRE(at.status == 0);
@@ -1002,6 +1016,38 @@ TEST_CASE("validate reports JSON and fails a limit it cannot meet", "[cli][pocl]
   CHECK(fail.status == 1);
   CHECK(fail.err == fmt::format("polyopt: error: {}: RMS position error (um) {:.4g} exceeds 0\n",
                                 source_path("lenses/singlet.json"), j["rms_position_error_um"].get<double>()));
+}
+
+TEST_CASE("compile --ghosts writes one system per ghost and lists them; validate --ghosts checks each", "[cli][pocl]") {
+  TempDir dir;
+  const std::string lens = shell_quote(source_path("lenses/singlet.json"));
+  const Run r = polyopt(dir, "compile " + lens + " --ghosts --json --degree 3");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  const Lens singlet_lens = load_lens(source_path("lenses/singlet.json"));
+  const auto paths = ghost_paths(singlet_lens);
+  REQUIRE(j["ghosts"].size() == paths.size());
+  for (std::size_t k = 0; k < paths.size(); ++k) {
+    const nlohmann::json& g = j["ghosts"][k];
+    CHECK(g["surfaces"] == nlohmann::json{paths[k].first, paths[k].second});
+    CHECK(g["intensity"].get<double>() > 0);
+    CHECK(g["terms"].get<int>() > 0);
+    CHECK(std::filesystem::exists(dir / g["blob"].get<std::string>()));
+  }
+  const Run bad = polyopt(dir, "compile " + lens + " --max-ghosts 2");
+  CHECK(bad.status == 1);
+  CHECK(bad.err == "polyopt: error: --max-ghosts: needs --ghosts\n");
+
+  const Run v = polyopt(dir, "validate " + lens + " --ghosts --json --rays 500 --degree 3");
+  INFO(v.err);
+  REQUIRE(v.status == 0);
+  const nlohmann::json vj = nlohmann::json::parse(v.out);
+  REQUIRE(vj["ghosts"].size() == paths.size());
+  for (const auto& g : vj["ghosts"]) {
+    CHECK(g.contains("rms_position_error_um"));
+    CHECK(g["surfaces"].size() == 2);
+  }
 }
 
 // --- d. interruption --------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 // variable, reverse tracing, the modulation polynomial and the aperture tests.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 
 #include "base/error.h"
@@ -142,4 +143,116 @@ TEST_CASE("compile cost: estimated from degree, variables and surfaces, refused 
   huge.bytes = 40.0 * 1024 * 1024 * 1024;
   CHECK_THROWS_WITH(check_compile_cost(huge, 16.0 * 1024 * 1024 * 1024),
                     "--degree 15 with 5 variables needs about 40 GiB, more than the 16 GiB this machine has");
+}
+
+namespace {
+/// `lens` with each glass given a strong extinction table (alpha ~ 0.02 to 0.08 /mm), keeping its
+/// dispersion: absorption the compiled transmittance must carry.
+Lens absorbing(Lens lens) {
+  for (Surface& s : lens.surfaces) {
+    const OpticalMaterial& m = s.material;
+    if (m.is_air()) continue;
+    s.material = OpticalMaterial::catalogue_glass(m.maker(), m.name(), m.formula(), m.coefficients(), m.min_lambda_nm(),
+                                                  m.max_lambda_nm(), {{0.45, 3e-6}, {0.55, 1.5e-6}, {0.65, 1e-6}});
+  }
+  return lens;
+}
+}  // namespace
+
+TEST_CASE("the compiled transmittance carries the glasses' absorption, exp(-alpha l) as a series", "[compile]") {
+  const Lens lens = absorbing(lens_file("cooke_triplet.json"));
+  Lens clear = lens;
+  clear.absorption = false;
+  CompileOptions o;
+  o.degree = 9;
+  const CompiledLens c = compile_lens(lens, o);
+  const CompiledLens c_clear = compile_lens(clear, o);
+  for (const RayIn& ray : {RayIn{0, 0, 0, 0, lens.wavelength_nm}, RayIn{3, -2, 0.05, 0.03, lens.wavelength_nm},
+                           RayIn{-4, 1, -0.08, 0.02, lens.wavelength_nm}}) {
+    const TraceResult exact = trace_exact(lens, ray), exact_clear = trace_exact(clear, ray);
+    const TraceResult p = evaluate_compiled(c, ray), p_clear = evaluate_compiled(c_clear, ray);
+    REQUIRE(exact.valid());
+    REQUIRE(p.valid());
+    CAPTURE(ray.x, ray.y, ray.dx, ray.dy, exact.transmittance, exact_clear.transmittance, p.transmittance);
+    // The absorption is large against the agreement asked for.
+    CHECK(exact_clear.transmittance - exact.transmittance > 0.05);
+    CHECK(std::abs(p.transmittance - exact.transmittance) < 1e-5);
+    CHECK(std::abs(p_clear.transmittance - exact_clear.transmittance) < 1e-5);
+  }
+  SECTION("with the wavelength as variable, alpha(lambda) inside the polynomial") {
+    o.spectral = true;
+    o.wavelength_nm = 500;  // inside the table segment 450..550 nm, where k is linear
+    const CompiledLens s = compile_lens(lens, o);
+    for (double lambda : {460.0, 500.0, 540.0}) {
+      const RayIn ray{2, 1, 0.02, -0.03, lambda};
+      const TraceResult exact = trace_exact(lens, ray), p = evaluate_compiled(s, ray);
+      REQUIRE(exact.valid());
+      REQUIRE(p.valid());
+      CAPTURE(lambda, exact.transmittance, p.transmittance);
+      CHECK(std::abs(p.transmittance - exact.transmittance) < 1e-4);
+    }
+  }
+}
+
+TEST_CASE("the compiled transmittance carries the coatings' thin-film transmittance", "[compile]") {
+  Lens lens = lens_file("cooke_triplet.json");
+  // A two-layer antireflection stack on every glass surface, a single MgF2 layer on the last.
+  for (Surface& s : lens.surfaces)
+    if (!s.stop) s.coating = Coating{{ThinFilmLayer{1.38, 99.6}, ThinFilmLayer{2.05, 67}}};
+  lens.surfaces.back().coating = Coating{{ThinFilmLayer{kMgF2Index, quarter_wave_thickness_nm(kMgF2Index, 550)}}};
+  Lens bare = lens_file("cooke_triplet.json");
+  CompileOptions o;
+  o.degree = 9;
+  const CompiledLens c = compile_lens(lens, o);
+  for (const RayIn& ray : {RayIn{0, 0, 0, 0, lens.wavelength_nm}, RayIn{3, -2, 0.05, 0.03, lens.wavelength_nm},
+                           RayIn{-4, 1, -0.08, 0.02, lens.wavelength_nm}}) {
+    const TraceResult exact = trace_exact(lens, ray), p = evaluate_compiled(c, ray);
+    REQUIRE(exact.valid());
+    REQUIRE(p.valid());
+    CAPTURE(ray.x, ray.y, ray.dx, ray.dy, exact.transmittance, p.transmittance);
+    CHECK(std::abs(exact.transmittance - trace_exact(bare, ray).transmittance) > 0.01);
+    CHECK(std::abs(p.transmittance - exact.transmittance) < 1e-5);
+  }
+  SECTION("reversed: the light meets the layers in the opposite order") {
+    o.reverse = true;
+    const CompiledLens r = compile_lens(lens, o);
+    const ExactReference ref = exact_reference(lens, r);
+    const RayIn ray{1, -0.5, 0.02, 0.01, lens.wavelength_nm};
+    const TraceResult exact = trace_exact(ref.lens, ray, ref.options), p = evaluate_compiled(r, ray);
+    REQUIRE(exact.valid());
+    REQUIRE(p.valid());
+    CHECK(std::abs(p.transmittance - exact.transmittance) < 1e-5);
+  }
+}
+
+TEST_CASE("compile_ghosts: every ghost of a lens, filtered by intensity and count", "[compile][ghost]") {
+  const Lens lens = lens_file("cooke_triplet.json");
+  CompileOptions o;
+  o.degree = 3;
+  const auto all = compile_ghosts(lens, o);
+  REQUIRE(all.size() == ghost_paths(lens).size());
+  double brightest = 0;
+  for (const CompiledGhost& g : all) {
+    CAPTURE(g.path.first, g.path.second, g.intensity);
+    // Two uncoated reflections of a few percent each, times the transmittances.
+    CHECK(g.intensity > 1e-5);
+    CHECK(g.intensity < 0.01);
+    // The intensity is the ghost's exact transmittance on the axis ray.
+    CHECK(g.intensity ==
+          Approx(trace_exact(ghost_lens(lens, g.path), RayIn{0, 0, 0, 0, lens.wavelength_nm}).transmittance)
+              .epsilon(1e-9));
+    brightest = std::max(brightest, g.intensity);
+  }
+  const auto three = compile_ghosts(lens, o, 0, 3);
+  REQUIRE(three.size() == 3);
+  for (const CompiledGhost& g : three)
+    for (const CompiledGhost& other : all) {
+      const bool kept = std::any_of(three.begin(), three.end(), [&](const CompiledGhost& k) {
+        return k.path.first == other.path.first && k.path.second == other.path.second;
+      });
+      if (!kept) CHECK(other.intensity <= g.intensity);
+    }
+  CHECK(compile_ghosts(lens, o, brightest).size() == 1);
+  o.reverse = true;
+  CHECK_THROWS_WITH(compile_ghosts(lens, o), Catch::Contains("not with --reverse"));
 }

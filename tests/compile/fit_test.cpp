@@ -761,3 +761,36 @@ TEST_CASE("fit cli: eval of a fitted blob warns of rays outside its domain and k
   CHECK(taylor.err.empty());
 }
 #endif
+
+TEST_CASE("fit: the fitted transmittance follows the exact tracer's absorption", "[fit]") {
+  Lens lens = lens_file("cooke_triplet.json");
+  for (Surface& s : lens.surfaces) {
+    const OpticalMaterial& m = s.material;
+    if (m.is_air()) continue;
+    s.material = OpticalMaterial::catalogue_glass(m.maker(), m.name(), m.formula(), m.coefficients(), m.min_lambda_nm(),
+                                                  m.max_lambda_nm(), {{0.45, 3e-6}, {0.55, 1.5e-6}, {0.65, 1e-6}});
+  }
+  Lens clear = lens;
+  clear.absorption = false;
+  CompileOptions o;
+  o.train_rays = 3000;
+  const CompiledLens fit = compile(lens, 5, true, o);
+  const RaySet set = standard_rays(lens, ray_set_options_for(fit, 500));
+  const ExactReference reference = exact_reference(lens, fit);
+  const ExactReference reference_clear = exact_reference(clear, fit);
+  double error = 0, absorbed = 0;
+  std::size_t n = 0;
+  for (const RayIn& r : set.rays) {
+    const TraceResult exact = trace_exact(reference.lens, r, reference.options);
+    const TraceResult p = evaluate_compiled(fit, r);
+    if (!exact.valid() || !p.valid()) continue;
+    error = std::max(error, std::abs(p.transmittance - exact.transmittance));
+    absorbed = std::max(
+        absorbed, trace_exact(reference_clear.lens, r, reference_clear.options).transmittance - exact.transmittance);
+    ++n;
+  }
+  CAPTURE(n, error, absorbed);
+  REQUIRE(n > 100);
+  CHECK(absorbed > 0.05);
+  CHECK(error < absorbed / 10);
+}

@@ -322,3 +322,76 @@ TEST_CASE("a lens without a marked stop: the stop is the rim that limits the axi
     CHECK(find_aperture_stop(lens, lens.wavelength_nm) == marked);
   }
 }
+
+TEST_CASE("\"absorption\": false turns the glasses' absorption off; it must be a boolean", "[prescription]") {
+  const std::string glass = R"({"radius": 0, "thickness": 5, "semi_diameter": 10, "material": "N-BK7"},
+                               {"radius": 0, "thickness": 20, "semi_diameter": 10, "material": "air"})";
+  CHECK(parse_lens(lens_json(glass), "lens.json").absorption);
+  CHECK_FALSE(parse_lens(lens_json(glass, R"("absorption": false, )"), "lens.json").absorption);
+  CHECK(error_of(lens_json(glass, R"("absorption": "off", )")) ==
+        "lens.json: /absorption: must be true or false, got string \"off\"");
+  CHECK(where_of(lens_json(glass, R"("absorption": "off", )")) == "lens.json: /absorption");
+}
+
+TEST_CASE("a surface's coating: none, one layer, a stack; bad layers are errors naming the field", "[prescription]") {
+  const auto lens_with = [](const std::string& coating) {
+    return lens_json(R"({"radius": 0, "thickness": 5, "semi_diameter": 10, "material": "N-BK7", "coating": )" +
+                     coating + R"(}, {"radius": 0, "thickness": 20, "semi_diameter": 10, "material": "air"})");
+  };
+  const auto first_coating = [&](const std::string& coating) {
+    return parse_lens(lens_with(coating), "lens.json").surfaces[0].coating;
+  };
+  CHECK(first_coating(R"("none")").empty());
+  const Coating mgf2 = first_coating(R"({"material": "MgF2", "quarter_wave_nm": 550})");
+  REQUIRE(mgf2.layers.size() == 1);
+  CHECK(mgf2.layers[0].index == kMgF2Index);
+  CHECK(mgf2.layers[0].thickness_nm == Approx(550 / (4 * kMgF2Index)));
+  const Coating by_index = first_coating(R"({"index": 1.46, "quarter_wave_nm": 500})");
+  CHECK(by_index.layers[0].thickness_nm == Approx(500 / (4 * 1.46)));
+  // A catalogue glass's index at the quarter-wave wavelength.
+  const Coating glass = first_coating(R"({"material": "N-SF6", "quarter_wave_nm": 600})");
+  CHECK(glass.layers[0].index == Approx(OpticalMaterial("N-SF6").get_index(600)));
+  const Coating stack =
+      first_coating(R"({"layers": [{"index": 1.38, "thickness_nm": 95}, {"index": 2.05, "thickness_nm": 130}]})");
+  REQUIRE(stack.layers.size() == 2);
+  CHECK(stack.layers[1].index == 2.05);
+  CHECK(stack.layers[1].thickness_nm == 130);
+  CHECK(parse_lens(lens_json(R"({"radius": 0, "thickness": 20, "semi_diameter": 10, "material": "air"})"), "lens.json")
+            .surfaces[0]
+            .coating.empty());
+
+  struct Bad {
+    std::string coating, where, what;
+  };
+  const Bad bad[] = {
+      {R"({"layers": [{"index": 1.38, "thickness_nm": -5}]})", "lens.json: /surfaces/0/coating/layers/0/thickness_nm",
+       "must be >= 0 nm, got -5 nm"},
+      {R"({"index": 0.9, "thickness_nm": 100})", "lens.json: /surfaces/0/coating/index",
+       "must be a refractive index between 1 and 5, got 0.9"},
+      {R"({"material": "Unobtainium", "quarter_wave_nm": 550})", "lens.json: /surfaces/0/coating/material",
+       "unknown glass 'Unobtainium'; a coating layer is MgF2 (n = 1.38), a catalogue glass, or {\"index\": n}"},
+      {R"({"index": 1.38})", "lens.json: /surfaces/0/coating",
+       "give the layer's 'thickness_nm' or its 'quarter_wave_nm' (one of them)"},
+      {R"({"index": 1.38, "material": "MgF2", "quarter_wave_nm": 550})", "lens.json: /surfaces/0/coating",
+       "give the layer's 'index' or its 'material' (one of them)"},
+      {R"({"layers": []})", "lens.json: /surfaces/0/coating/layers",
+       "must be a non-empty array of layers {\"index\": n, \"thickness_nm\": t}, got an array"},
+      {R"({"index": 1.38, "quarter_wave_nm": 0})", "lens.json: /surfaces/0/coating/quarter_wave_nm",
+       "must be > 0, got 0 nm"},
+      {R"("AR")", "lens.json: /surfaces/0/coating",
+       "must be \"none\", a layer {\"material\": \"MgF2\", \"quarter_wave_nm\": 550} or {\"layers\": [...]}, got "
+       "string \"AR\""},
+      {R"({"index": 1.38, "thikness_nm": 5})", "lens.json: /surfaces/0/coating",
+       "unknown key 'thikness_nm' (did you mean 'thickness_nm'?)"},
+  };
+  for (const Bad& b : bad) {
+    CAPTURE(b.coating);
+    CHECK(where_of(lens_with(b.coating)) == b.where);
+    CHECK(error_of(lens_with(b.coating)) == b.where + ": " + b.what);
+  }
+  CHECK(error_of(lens_json(
+            R"({"stop": true, "thickness": 5, "semi_diameter": 4, "coating": {"index": 1.38, "thickness_nm": 90}},
+                              {"radius": 0, "thickness": 20, "semi_diameter": 10, "material": "N-BK7"},
+                              {"radius": 0, "thickness": 20, "semi_diameter": 10, "material": "air"})")) ==
+        "lens.json: /surfaces/0/coating: the stop is not a glass surface: it takes no coating");
+}

@@ -18,6 +18,7 @@
 
 #include "base/error.h"
 #include "optics/agf_catalog.h"
+#include "optics/ghost.h"
 #include "optics/tracer.h"
 
 using namespace polyopt;
@@ -342,6 +343,44 @@ TEST_CASE("pack_surfaces lays out 40 reals per surface and rejects what the kern
   CHECK_THROWS_WITH(pack_surfaces(too_many), Catch::Contains("surface 1") && Catch::Contains("9 aspheric"));
 }
 
+TEST_CASE("pack_coatings lays out each surface's layers and rejects more than the kernel holds", "[pocl]") {
+  Lens lens = doublet();
+  lens.surfaces[1].coating = Coating{{ThinFilmLayer{1.38, 99.6}, ThinFilmLayer{2.05, 67}}};
+  const auto packed = pack_coatings(lens);
+  REQUIRE(packed.size() == lens.surfaces.size() * kDeviceCoatingReals);
+  const double* c1 = packed.data() + kDeviceCoatingReals;
+  CHECK(c1[0] == 2.0);
+  CHECK(c1[1] == 1.38);
+  CHECK(c1[2] == 99.6);
+  CHECK(c1[3] == 2.05);
+  CHECK(packed[0] == 0.0);
+  lens.surfaces[2].coating.layers.assign(17, ThinFilmLayer{1.5, 10});
+  CHECK_THROWS_WITH(pack_coatings(lens), Catch::Contains("surface 2") && Catch::Contains("17 layers"));
+}
+
+TEST_CASE("pack_media lays out each medium's extinction table, none with absorption off", "[pocl]") {
+  Lens lens = doublet();
+  lens.surfaces[1].material = OpticalMaterial("N-BK7");
+  const auto& table = lens.surfaces[1].material.extinction();
+  REQUIRE(!table.empty());
+  const auto packed = pack_media(lens);
+  REQUIRE(packed.size() == lens.surfaces.size() * kDeviceMediumReals);
+  const double* m1 = packed.data() + kDeviceMediumReals;
+  CHECK(m1[0] == static_cast<double>(table.size()));
+  CHECK(m1[1] == table[0].first);
+  CHECK(m1[2] == table[0].second);
+  CHECK(packed[0] == 0.0);  // the stop's air
+  lens.absorption = false;
+  CHECK(pack_media(lens)[kDeviceMediumReals] == 0.0);
+
+  std::vector<std::pair<double, double>> long_table;
+  for (int i = 0; i < 65; ++i) long_table.emplace_back(0.3 + 0.01 * i, 1e-8);
+  lens.absorption = true;
+  lens.surfaces[2].material =
+      OpticalMaterial::catalogue_glass("TEST", "LONG", DispersionFormula::constant, {1.5}, 300, 2000, long_table);
+  CHECK_THROWS_WITH(pack_media(lens), Catch::Contains("surface 2") && Catch::Contains("65 extinction entries"));
+}
+
 TEST_CASE("device exact tracer agrees with the C++ tracer in double", "[pocl]") {
   REQUIRE(device().info().fp64);
   SECTION("stop, spheres, flats, rims") { check_double(doublet(), ray_grid(8.5, 0.1)); }
@@ -360,6 +399,47 @@ TEST_CASE("device exact tracer agrees with the C++ tracer in double", "[pocl]") 
       for (Surface& surface : lens.surfaces)
         if (!surface.material.is_air()) surface.material = glass;
       check_double(lens, ray_grid(8.5, 0.1));
+    }
+  }
+  SECTION("absorbing glasses: exp(-alpha l) over each glass, and the glass before the image plane") {
+    const OpticalMaterial glass =
+        OpticalMaterial::catalogue_glass("TEST", "ABSORBER", DispersionFormula::constant, {1.58}, 300, 2000,
+                                         {{0.45, 3e-6}, {0.55, 1.5e-6}, {0.65, 1e-6}});
+    Lens lens = doublet();
+    lens.name = "absorbing doublet";
+    for (Surface& surface : lens.surfaces)
+      if (!surface.material.is_air()) surface.material = glass;
+    lens.surfaces.back().material = glass;
+    check_double(lens, ray_grid(8.5, 0.1));
+    check_float(lens, ray_grid(8.5, 0.1));
+    // The absorption is there to be checked: off, the transmittances differ.
+    Lens clear = lens;
+    clear.absorption = false;
+    const auto a = trace_exact_device(device(), lens, {RayIn{1, 1, 0, 0, 500}}, {});
+    const auto b = trace_exact_device(device(), clear, {RayIn{1, 1, 0, 0, 500}}, {});
+    CHECK(b[0].transmittance - a[0].transmittance > 0.1);
+  }
+  SECTION("coatings: one layer, a thin air gap in the cement, a stack") {
+    Lens lens = doublet();
+    lens.name = "coated doublet";
+    lens.surfaces[1].coating = Coating{{ThinFilmLayer{kMgF2Index, 99.6}}};
+    lens.surfaces[2].coating = Coating{{ThinFilmLayer{1.0, 150}}};  // 150 nm of air between the glasses
+    lens.surfaces[3].coating = Coating{{ThinFilmLayer{1.38, 95}, ThinFilmLayer{2.05, 130}, ThinFilmLayer{1.62, 80}}};
+    check_double(lens, ray_grid(8.5, 0.1));
+    check_float(lens, ray_grid(8.5, 0.1));
+  }
+  SECTION("ghosts: two partial reflections, coated and not, through the unfolded lens") {
+    Lens lens = doublet();
+    lens.surfaces[3].coating = Coating{{ThinFilmLayer{kMgF2Index, 99.6}}};
+    for (const GhostPath& path : ghost_paths(lens)) {
+      const Lens ghost = ghost_lens(lens, path);
+      const Agreement a = compare(ghost, ray_grid(6, 0.05), {}, false);
+      INFO(ghost.name << ": " << a.valid << " of " << a.rays << " rays valid; position " << a.position
+                      << " mm, transmittance " << a.transmittance);
+      CHECK(a.mismatched_blocking == 0);
+      CHECK(a.valid > 0);
+      CHECK(a.position < 1e-9);
+      CHECK(a.transmittance < 1e-12);
     }
   }
   SECTION("mirrors, negative thicknesses") { check_double(cassegrain(), ray_grid(52, 0.005)); }

@@ -328,3 +328,30 @@ TEST_CASE("index<T> is get_index for double and differentiates correctly for a d
     }
   }
 }
+
+TEST_CASE("absorption coefficient: 4 pi k / lambda, k linear in lambda, for double and polynomials", "[material]") {
+  // A glass whose table has three entries (lambda in um, k).
+  const OpticalMaterial glass =
+      OpticalMaterial::catalogue_glass("TEST", "ABSORBER", polyopt::DispersionFormula::constant, {1.5}, 300, 2000,
+                                       {{0.45, 3e-6}, {0.55, 1.5e-6}, {0.65, 1e-6}});
+  REQUIRE(glass.absorbs());
+  const auto alpha_of = [](double k, double lambda_nm) { return 4 * kPi * k / (lambda_nm * 1e-6); };
+  CHECK(glass.absorption_coefficient(550.0) == Approx(alpha_of(1.5e-6, 550)).epsilon(1e-14));
+  CHECK(glass.absorption_coefficient(500.0) == Approx(alpha_of(2.25e-6, 500)).epsilon(1e-14));
+  // Constant k beyond the table's ends.
+  CHECK(glass.absorption_coefficient(400.0) == Approx(alpha_of(3e-6, 400)).epsilon(1e-14));
+  CHECK(glass.absorption_coefficient(800.0) == Approx(alpha_of(1e-6, 800)).epsilon(1e-14));
+  CHECK(glass.internal_transmittance(500.0, 20.0) == Approx(std::exp(-20 * alpha_of(2.25e-6, 500))).epsilon(1e-14));
+  // As a polynomial in lambda about 500 nm: the value, and the derivative of 4 pi k(L) / L with
+  // dk/dlambda = -1.5e-6 / 100 nm on that segment.
+  using Poly = polyopt::TruncPoly<double, 1>;
+  const Poly alpha = glass.absorption_coefficient(Poly::variable(0, 4, 500.0));
+  CHECK(alpha.coefficient({0}) == Approx(glass.absorption_coefficient(500.0)).epsilon(1e-14));
+  const double dk = -1.5e-6 / 100.0, k = 2.25e-6, L = 500e-6;
+  const double derivative = 4 * kPi * (dk / L - k / (L * L) * 1e-6);
+  CHECK(alpha.coefficient({1}) == Approx(derivative).epsilon(1e-12));
+  // Materials without a table are transparent.
+  CHECK_FALSE(OpticalMaterial::constant(1.6).absorbs());
+  CHECK(OpticalMaterial::constant(1.6).absorption_coefficient(500.0) == 0.0);
+  CHECK(OpticalMaterial("N-BK7").absorbs());
+}

@@ -122,3 +122,85 @@ TEST_CASE("edge cases: a ray exactly on a rim passes, grazing and far-travelling
     }
   }
 }
+
+namespace {
+/// A constant-index glass with an extinction table strong enough to see (alpha ~ 0.03 /mm).
+OpticalMaterial absorber(double n) {
+  return OpticalMaterial::catalogue_glass("TEST", "ABSORBER", DispersionFormula::constant, {n}, 300, 2000,
+                                          {{0.45, 3e-6}, {0.55, 1.5e-6}, {0.65, 1e-6}});
+}
+}  // namespace
+
+TEST_CASE("a thick absorbing slab attenuates by Beer-Lambert over the slanted path", "[tracer]") {
+  const double n = 1.5, t = 60;
+  Lens lens;
+  lens.surfaces = {surface(0, t, 80, absorber(n)), surface(0, 20, 80)};
+  Lens clear = lens;
+  clear.absorption = false;
+  for (const double angle : {0.0, 0.2, 0.5}) {
+    for (const double lambda : {420.0, 500.0, 600.0}) {
+      const RayIn ray{1, -2, std::sin(angle), 0, lambda};
+      const TraceResult absorbed = trace_exact(lens, ray), fresnel = trace_exact(clear, ray);
+      REQUIRE(absorbed.valid());
+      // The path in the slab is t / cos(theta') with sin(theta') = sin(theta) / n; alpha =
+      // 4 pi k / lambda with k read off the table by hand.
+      const double inside = std::asin(std::sin(angle) / n);
+      const double k = lambda < 450   ? 3e-6
+                       : lambda < 550 ? 3e-6 - 1.5e-6 * (lambda - 450) / 100
+                                      : 1.5e-6 - 0.5e-6 * (lambda - 550) / 100;
+      const double alpha = 4 * std::acos(-1.0) * k / (lambda * 1e-6);
+      CAPTURE(angle, lambda, alpha);
+      CHECK(absorbed.transmittance / fresnel.transmittance ==
+            Approx(std::exp(-alpha * t / std::cos(inside))).epsilon(1e-12));
+      CHECK(absorbed.x == fresnel.x);
+    }
+  }
+}
+
+TEST_CASE("absorption follows the path between curved surfaces, hit point to hit point", "[tracer]") {
+  // Plano-convex, flat side first: a ray parallel to the axis at height h enters normally and
+  // meets the convex rear (R < 0) at z = t + sag(h), sag = c h^2 / (1 + sqrt(1 - c^2 h^2)).
+  const double n = 1.6, t = 12, R = -30;
+  Lens lens;
+  lens.surfaces = {surface(0, t, 20, absorber(n)), surface(R, 50, 20)};
+  Lens clear = lens;
+  clear.absorption = false;
+  const double alpha = absorber(n).absorption_coefficient(550.0);
+  for (const double h : {0.0, 5.0, 10.0, 15.0}) {
+    const TraceResult a = trace_exact(lens, RayIn{0, h, 0, 0, 550}), f = trace_exact(clear, RayIn{0, h, 0, 0, 550});
+    REQUIRE(a.valid());
+    const double c = 1 / R, sag = c * h * h / (1 + std::sqrt(1 - c * c * h * h));
+    CAPTURE(h, sag);
+    CHECK(a.transmittance / f.transmittance == Approx(std::exp(-alpha * (t + sag))).epsilon(1e-12));
+  }
+  // The glass after the last surface absorbs up to the image plane too.
+  Lens immersed;
+  immersed.surfaces = {surface(0, 10, 20), surface(0, 25, 20, absorber(n))};
+  const TraceResult a = trace_exact(immersed, RayIn{0, 0, 0, 0, 550});
+  const double r = std::pow((n - 1) / (n + 1), 2);
+  CHECK(a.transmittance == Approx((1 - r) * std::exp(-alpha * 25)).epsilon(1e-12));
+}
+
+TEST_CASE("a coated slab transmits the product of its two coated interfaces", "[tracer]") {
+  // Quarter-wave MgF2 on both faces of a 1.52 slab, at normal incidence: each face transmits
+  // 1 - ((ns - n1^2) / (ns + n1^2))^2 (the exit face is the same stack seen from the glass).
+  const double ns = 1.52, n1 = kMgF2Index;
+  Lens lens;
+  lens.surfaces = {surface(0, 10, 20, OpticalMaterial::constant(ns)), surface(0, 30, 20)};
+  const Coating coating{{ThinFilmLayer{n1, quarter_wave_thickness_nm(n1, 550)}}};
+  lens.surfaces[0].coating = coating;
+  lens.surfaces[1].coating = coating;
+  const TraceResult r = trace_exact(lens, RayIn{1, 1, 0, 0, 550});
+  const double face = 1 - std::pow((ns - n1 * n1) / (ns + n1 * n1), 2);
+  CHECK(r.transmittance == Approx(face * face).epsilon(1e-13));
+  // Obliquely, each face as coated_interface gives it; the ray's path is the uncoated one.
+  const double sin_i = 0.4, cos_i = std::sqrt(1 - sin_i * sin_i), sin_g = sin_i / ns,
+               cos_g = std::sqrt(1 - sin_g * sin_g);
+  const TraceResult o = trace_exact(lens, RayIn{1, 1, sin_i, 0, 600});
+  Lens bare = lens;
+  bare.surfaces[0].coating = bare.surfaces[1].coating = Coating{};
+  const double front = coated_interface(coating, 1.0, ns, cos_i, cos_g, 600.0).transmittance;
+  const double back = coated_interface(coating, ns, 1.0, cos_g, cos_i, 600.0).transmittance;
+  CHECK(o.transmittance == Approx(front * back).epsilon(1e-13));
+  CHECK(o.x == trace_exact(bare, RayIn{1, 1, sin_i, 0, 600}).x);
+}

@@ -218,3 +218,31 @@ TEST_CASE("series functions throw Error outside their domain", "[poly][series][e
   CHECK_THROWS_AS(Poly2d(1.0) / Poly2d(0.0), Error);
   CHECK_NOTHROW(reciprocal(-1.0 + x));
 }
+
+TEST_CASE("exp(p) satisfies exp(a) exp(b) = exp(a + b) and exp(p) exp(-p) = 1", "[poly][series]") {
+  const int degree = 8;
+  const Poly2d a = 0.3 + Poly2d::variable(0, degree) * 0.7 - Poly2d::variable(1, degree) * 0.2;
+  const Poly2d b = -1.1 + Poly2d::variable(0, degree) * Poly2d::variable(1, degree);
+  const Poly2d product = exp(a) * exp(b), sum = exp(a + b), one = exp(a) * exp(-a);
+  for (int i = 0; i <= degree; ++i)
+    for (int j = 0; i + j <= degree; ++j) {
+      CAPTURE(i, j);
+      CHECK(product.coefficient({i, j}) == Approx(sum.coefficient({i, j})).epsilon(1e-12).margin(1e-14));
+      CHECK(one.coefficient({i, j}) == Approx(i + j == 0 ? 1.0 : 0.0).margin(1e-13));
+    }
+  CHECK(exp(a).coefficient({0, 0}) == Approx(std::exp(0.3)).epsilon(1e-15));
+}
+
+TEST_CASE("sin(p)^2 + cos(p)^2 = 1 and sin(2p) = 2 sin(p) cos(p)", "[poly][series]") {
+  const int degree = 9;
+  const Poly2d p = 0.7 + Poly2d::variable(0, degree) * 1.3 + Poly2d::variable(0, degree) * Poly2d::variable(1, degree);
+  const Poly2d one = sin(p) * sin(p) + cos(p) * cos(p);
+  const Poly2d twice = sin(2.0 * p) - 2.0 * sin(p) * cos(p);
+  for (int i = 0; i <= degree; ++i)
+    for (int j = 0; i + j <= degree; ++j) {
+      CAPTURE(i, j);
+      CHECK(one.coefficient({i, j}) == Approx(i + j == 0 ? 1.0 : 0.0).margin(1e-12));
+      CHECK(twice.coefficient({i, j}) == Approx(0.0).margin(1e-12));
+    }
+  CHECK(cos(p).coefficient({0, 0}) == Approx(std::cos(0.7)).epsilon(1e-15));
+}
