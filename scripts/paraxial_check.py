@@ -44,10 +44,12 @@ FOCUS_TOL = 0.002        # relative to |EFL|, plus FOCUS_ABS mm
 FOCUS_ABS = 0.005
 FNUM_WARN = 0.10
 
+# "coating" and "absorption" change only the transmittance, which the paraxial check ignores.
 SURFACE_KEYS = {"radius", "thickness", "material", "semi_diameter", "stop", "conic", "aspheric",
-                "cylindrical", "reflect", "comment"}
+                "cylindrical", "reflect", "coating", "comment"}
 LENS_KEYS = {"name", "source", "focal_length_mm", "focal_length_x_mm", "f_number",
-             "wavelength_nm", "object_distance_mm", "sensor", "notes", "glass_catalogs", "surfaces"}
+             "wavelength_nm", "object_distance_mm", "sensor", "notes", "glass_catalogs", "absorption",
+             "surfaces"}
 
 
 class CheckError(Exception):
