@@ -72,6 +72,7 @@ add_library(polyopt STATIC
   src/device/exact_device.cpp
   src/device/validate.cpp
   src/device/c_target.cpp
+  src/device/calibration.cpp
   src/render/image.cpp
   src/render/scene.cpp
   src/render/renderer.cpp
@@ -128,6 +129,7 @@ if(POLYOPT_BUILD_TESTS)
     tests/main.cpp
     tests/base/suggest_test.cpp
     tests/base/text_encoding_test.cpp
+    tests/base/parallel_test.cpp
     tests/poly/trunc_poly_test.cpp
     tests/poly/series_test.cpp
     tests/optics/material_test.cpp
@@ -144,6 +146,8 @@ if(POLYOPT_BUILD_TESTS)
     tests/compile/import/pbrt_test.cpp
     tests/compile/aperture_pruning_test.cpp
     tests/compile/compiler_test.cpp
+    tests/compile/eval_plan_test.cpp
+    tests/compile/evaluator_test.cpp
     tests/compile/fit_test.cpp
     tests/compile/ray_csv_test.cpp
     tests/compile/symmetric_form_test.cpp
@@ -153,6 +157,7 @@ if(POLYOPT_BUILD_TESTS)
     tests/emit/emitter_test.cpp
     tests/emit/sampling_emitter_test.cpp
     tests/device/c_target_test.cpp
+    tests/device/calibration_test.cpp
     tests/device/exact_device_test.cpp
     tests/device/validate_test.cpp
     tests/render/image_test.cpp

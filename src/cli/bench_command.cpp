@@ -1,4 +1,5 @@
-// polyopt bench: compile time and ray throughput.
+// polyopt bench: compile time, ray throughput, and how far each kernel is from the machine's
+// limit (its roofline: device/calibration.h).
 #include <fmt/format.h>
 
 #include <sys/resource.h>
@@ -8,6 +9,7 @@
 #include <iostream>
 
 #include "base/error.h"
+#include "base/parallel.h"
 #include "cli/command.h"
 #include "cli/common.h"
 #include "compile/compiler.h"
@@ -15,7 +17,9 @@
 #include "compile/prescription.h"
 #include "compile/ray_set.h"
 #include "emit/spelling.h"
+#include "compile/eval_plan.h"
 #include "device/c_target.h"
+#include "device/calibration.h"
 #include "device/exact_device.h"
 #include "device/opencl_host.h"
 #include "device/validate.h"
@@ -36,6 +40,39 @@ double thread_cpu_ms() {
   return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
 }
 
+json peak_json(const PeakRates& p) {
+  return json{{"where", p.where},
+              {"fma_per_second", p.fma_per_second},
+              {"divisions_per_second", p.divisions_per_second},
+              {"bytes_per_second", p.bytes_per_second}};
+}
+
+/// Adds to a kernel's object what it costs per ray, its roofline on `peak` (named `peak_name`
+/// in device_peak) and the fraction of it the kernel reached.
+void add_roofline(json& kernel, const PlanOperations& ops, double bytes_per_ray, const PeakRates& peak,
+                  const std::string& peak_name) {
+  const Roofline r = roofline(ops, bytes_per_ray, peak);
+  kernel["fma_per_ray"] = ops.fma;
+  kernel["other_flops_per_ray"] = ops.other;
+  kernel["sqrt_div_per_ray"] = ops.sqrt_div;
+  kernel["flops_per_ray"] = ops.flops();
+  kernel["bytes_per_ray"] = bytes_per_ray;
+  kernel["roofline_rays_per_second"] = r.bound();
+  kernel["roofline_limit"] = r.limit();
+  kernel["roofline_fraction"] = kernel["rays_per_second"].get<double>() / r.bound();
+  kernel["peak"] = peak_name;
+}
+
+void print_roofline(const json& k) {
+  fmt::print(
+      "      {}{:.0f} fma + {:.0f} other flops + {:.0f} sqrt/div, {:.0f} bytes per ray: bound {:.3g} rays/s ({}), "
+      "reached {:.1f}%\n",
+      k.contains("operation_count") ? "estimated " : "", k["fma_per_ray"].get<double>(),
+      k["other_flops_per_ray"].get<double>(), k["sqrt_div_per_ray"].get<double>(), k["bytes_per_ray"].get<double>(),
+      k["roofline_rays_per_second"].get<double>(), k["roofline_limit"].get<std::string>(),
+      100 * k["roofline_fraction"].get<double>());
+}
+
 double peak_rss_mb() {
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
@@ -45,7 +82,7 @@ double peak_rss_mb() {
 struct BenchCommand final : Command {
   std::string lens_path, device;
   CompileFlags flags;
-  int rays = 1000000, repeat = 5, max_degree = 11;
+  int rays = 1000000, repeat = 5, max_degree = 11, threads = 1;
   bool as_json = false;
   std::string targets = "opencl";
   void setup(CLI::App* app) override {
@@ -58,6 +95,9 @@ struct BenchCommand final : Command {
     app->add_option("--target", targets,
                     "What runs the polynomials besides the CPU evaluator: opencl (the kernel on --device), c (the "
                     "C target compiled by the system cc, one thread), both as opencl,c, or all (default opencl)");
+    app->add_option("--threads", threads,
+                    "Also time the CPU evaluator on this many threads (0 = all cores) against one, by the wall "
+                    "clock (default 1: one thread only, by its CPU time)");
     app->add_flag("--json", as_json, "Print JSON");
   }
   int run() override {
@@ -69,6 +109,9 @@ struct BenchCommand final : Command {
     if (rays < 1 || rays > 100000000)
       throw Error("--rays", fmt::format("must be between 1 and 100000000, got {}", rays));
     if (repeat < 1 || repeat > 1000) throw Error("--repeat", fmt::format("must be between 1 and 1000, got {}", repeat));
+    if (threads < 0 || threads > 1024)
+      throw Error("--threads", fmt::format("must be between 1 and 1024 (0 = all cores), got {}", threads));
+    const unsigned n_threads = threads == 0 ? hardware_threads() : static_cast<unsigned>(threads);
     if (max_degree < 3 || max_degree > kMaxDegree)
       throw Error("--max-degree", fmt::format("must be between 3 and {}, got {}", kMaxDegree, max_degree));
     json j{{"lens", lens.name}, {"variables", flags.spectral ? 5 : 4}};
@@ -109,6 +152,14 @@ struct BenchCommand final : Command {
 
     j["degree"] = c.degree;
     j["rays"] = batch.size();
+    // What each kernel costs per ray, counted from the plan it is written from (the exact tracer:
+    // estimated per surface), and the bytes it moves: rays in and out (emit/emitter.h: 5 reals
+    // in, 6 out; the exact kernel: device/exact_device.h).
+    const PlanOperations kernel_ops = count_operations(make_eval_plan(c), kEmittedArithmetic);
+    const PlanOperations exact_ops = estimate_exact_operations(reference.lens);
+    const double kernel_bytes = (5 + 6) * sizeof(float);
+    auto exact_bytes = [](std::size_t real) { return double((kDeviceRayInReals + kDeviceRayOutReals) * real); };
+    json device_peak = json::object();
     json exact, exact_float, poly;
     if (on_opencl) {
       OpenCLContext context(device);
@@ -133,6 +184,20 @@ struct BenchCommand final : Command {
           device_rate([&](DeviceTimings* t) { trace_exact_device(context, reference.lens, batch, to, true, t); });
       poly = device_rate([&](DeviceTimings* t) { trace_polynomial_device(context, c, batch, false, t); });
       j["device"] = context.info().to_string();
+      const PeakRates float_peak = measure_opencl_peaks(context, false);
+      device_peak["opencl_float"] = peak_json(float_peak);
+      add_roofline(poly, kernel_ops, kernel_bytes, float_peak, "opencl_float");
+      add_roofline(exact_float, exact_ops, exact_bytes(sizeof(float)), float_peak, "opencl_float");
+      if (context.info().fp64) {
+        const PeakRates double_peak = measure_opencl_peaks(context, true);
+        device_peak["opencl_double"] = peak_json(double_peak);
+        add_roofline(exact, exact_ops, exact_bytes(sizeof(double)), double_peak, "opencl_double");
+      }
+      // The surface table is read by every ray too, but is the same for all: from the cache.
+      const double table_reals = double(reference.lens.surfaces.size()) * kDeviceSurfaceReals;
+      exact["operation_count"] = exact_float["operation_count"] = "estimate";
+      exact["cached_bytes_per_ray"] = table_reals * sizeof(double);
+      exact_float["cached_bytes_per_ray"] = table_reals * sizeof(float);
       j["exact_kernel_double"] = exact;
       j["exact_kernel_float"] = exact_float;
       j["polynomial_kernel_float"] = poly;
@@ -160,6 +225,34 @@ struct BenchCommand final : Command {
                          {"ms", cpu},
                          {"threads", 1},
                          {"monomials", evaluator.num_monomials()}};
+    const PeakRates cpu_double_peak = measure_cpu_peaks(true, 1);
+    device_peak["cpu_double_1_thread"] = peak_json(cpu_double_peak);
+    const PlanOperations evaluator_ops = count_operations(evaluator.plan(), kEvaluatorArithmetic);
+    const double evaluator_bytes = double(sizeof(RayIn) + sizeof(TraceResult));
+    add_roofline(j["cpu_evaluate"], evaluator_ops, evaluator_bytes, cpu_double_peak, "cpu_double_1_thread");
+    if (n_threads > 1) {
+      // Scaling: one thread and n_threads by the wall clock, on the same rays, alternately (so
+      // that a change of load on the machine falls on both).
+      std::vector<double> one_ms, many_ms;
+      for (int r = 0; r < repeat; ++r)
+        for (unsigned t : {1u, n_threads}) {
+          const auto start = clock::now();
+          evaluator.evaluate(batch.data(), batch.size(), out.data(), t);
+          (t == 1 ? one_ms : many_ms)
+              .push_back(std::chrono::duration<double, std::milli>(clock::now() - start).count());
+        }
+      const double one = median(one_ms), many = median(many_ms);
+      json threaded{{"rays_per_second", batch.size() / (many / 1000.0)},
+                    {"ms", many},
+                    {"threads", n_threads},
+                    {"one_thread_rays_per_second", batch.size() / (one / 1000.0)},
+                    {"scaling", one / many}};
+      const PeakRates many_peak = measure_cpu_peaks(true, n_threads);
+      const std::string name = fmt::format("cpu_double_{}_threads", n_threads);
+      device_peak[name] = peak_json(many_peak);
+      add_roofline(threaded, evaluator_ops, evaluator_bytes, many_peak, name);
+      j["cpu_evaluate_threads"] = threaded;
+    }
     j["cpu_exact_tracer"] = {{"rays_per_second", exact_cpu_rays / (exact_cpu / 1000.0)}, {"threads", 1}};
     if (on_c) {
       // The generated C99, float as a renderer would build it: -O3 -march=native by the system cc.
@@ -186,7 +279,11 @@ struct BenchCommand final : Command {
                              {"threads", 1},
                              {"build_ms", build_ms},
                              {"flags", c_options.flags}};
+      const PeakRates cpu_float_peak = measure_cpu_peaks(false, 1);
+      device_peak["cpu_float_1_thread"] = peak_json(cpu_float_peak);
+      add_roofline(j["c_target_float"], kernel_ops, kernel_bytes, cpu_float_peak, "cpu_float_1_thread");
     }
+    j["device_peak"] = device_peak;
     if (as_json) {
       std::cout << j.dump(2) << "\n";
       return 0;
@@ -206,18 +303,37 @@ struct BenchCommand final : Command {
     };
     if (on_opencl) {
       line("exact tracer kernel, double", exact);
+      if (exact.contains("roofline_fraction")) print_roofline(exact);
       line("exact tracer kernel, float", exact_float);
+      print_roofline(exact_float);
       line("polynomial kernel, float", poly);
+      print_roofline(poly);
       fmt::print("    polynomial / exact: {:.2f}x (double exact), {:.2f}x (float exact)\n",
                  j["speedup_vs_exact_double"].get<double>(), j["speedup_vs_exact_float"].get<double>());
     }
     fmt::print("  CPU, one thread (per second of its CPU time): evaluate {:.3g} rays/s, exact tracer {:.3g} rays/s\n",
                j["cpu_evaluate"]["rays_per_second"].get<double>(),
                j["cpu_exact_tracer"]["rays_per_second"].get<double>());
-    if (on_c)
+    fmt::print("    evaluate:\n");
+    print_roofline(j["cpu_evaluate"]);
+    if (j.contains("cpu_evaluate_threads")) {
+      const json& t = j["cpu_evaluate_threads"];
+      fmt::print("  CPU evaluate on {} threads (wall clock): {:.3g} rays/s, {:.2f}x one thread ({:.3g} rays/s)\n",
+                 t["threads"].get<unsigned>(), t["rays_per_second"].get<double>(), t["scaling"].get<double>(),
+                 t["one_thread_rays_per_second"].get<double>());
+      print_roofline(t);
+    }
+    if (on_c) {
       fmt::print("  C target, float, {} (one thread, per second of its CPU time): {:.3g} rays/s (built in {:.0f} ms)\n",
                  j["c_target_float"]["flags"].get<std::string>(), j["c_target_float"]["rays_per_second"].get<double>(),
                  j["c_target_float"]["build_ms"].get<double>());
+      print_roofline(j["c_target_float"]);
+    }
+    fmt::print("  measured peaks (calibration kernels, best of 5):\n");
+    for (const auto& [name, p] : device_peak.items())
+      fmt::print("    {:<20} {:.3g} fma/s, {:.3g} divisions/s, {:.3g} bytes/s  ({})\n", name,
+                 p["fma_per_second"].get<double>(), p["divisions_per_second"].get<double>(),
+                 p["bytes_per_second"].get<double>(), p["where"].get<std::string>());
     return 0;
   }
 };

@@ -1,5 +1,6 @@
 #include "compile/eval_plan.h"
 
+#include <algorithm>
 #include <map>
 #include <optional>
 
@@ -176,6 +177,74 @@ EvalPlan make_eval_plan(const CompiledLens& lens, bool use_symmetry) {
   if (plan.symmetric && !plan.apertures.empty())
     for (int v = 1; v <= 3; ++v) plan.monomials[v].used = true;
   return plan;
+}
+
+namespace {
+
+/// One sum: its terms split into chains as `arithmetic` says, the chains added at the end.
+PlanOperations sum_operations(const PlanSum& s, const PlanArithmetic& arithmetic) {
+  PlanOperations ops;
+  const std::size_t n = s.slot.size();
+  if (n == 0) return ops;
+  const std::size_t chains = n > arithmetic.split_above ? std::min(arithmetic.chains, n) : 1;
+  if (arithmetic.from_zero) {
+    // Every partial sum exists, however few the terms, and all are added.
+    ops.fma = static_cast<double>(n);
+    ops.other = static_cast<double>(arithmetic.chains - 1);
+    return ops;
+  }
+  // Chain k starts with term k: a multiply (nothing for the constant); every later term is a
+  // multiply-add (an addition for the constant).
+  for (std::size_t t = 0; t < n; ++t) {
+    const bool first = t < chains, constant = s.slot[t] == 0;
+    if (first)
+      ops.other += constant ? 0 : 1;
+    else
+      (constant ? ops.other : ops.fma) += 1;
+  }
+  ops.other += static_cast<double>(chains - 1);
+  return ops;
+}
+
+}  // namespace
+
+PlanOperations count_operations(const EvalPlan& plan, const PlanArithmetic& arithmetic) {
+  PlanOperations ops;
+  const double finite_test = arithmetic.finite_by_subtraction ? 1 : 0;
+  // The input: finite (x, y, dx, dy[, dl]), dx^2 + dy^2 < 1, dl = lambda - lambda0.
+  ops.other += finite_test * plan.num_vars + 1 + (plan.num_vars == 5 ? 1 : 0);
+  ops.fma += 1;
+  if (plan.input.pupil_angle) {
+    // s2 = dx^2 + dy^2, s = sqrt(s2), to_pupil = pupil / sqrt(1 - s2), g = asin(s) / s;
+    // x + to_pupil dx, y + to_pupil dy, g dx, g dy.
+    ops.other += 1 + 1 + 2;
+    ops.fma += 1 + 2;
+    ops.sqrt_div += 2 + 1 + 2;
+  }
+  // The invariants rho, mu, nu: a multiply and a multiply-add each.
+  if (plan.symmetric) {
+    ops.other += 3;
+    ops.fma += 3;
+  }
+  ops.other += static_cast<double>(plan.num_products());  // each product one multiply
+  for (const PlanAperture& ap : plan.apertures) {
+    ops += sum_operations(ap.a, arithmetic);
+    ops += sum_operations(ap.b, arithmetic);
+    // Symmetric: a a rho + 2 a b nu + b b mu (five multiplies, two multiply-adds); general:
+    // ax ax + ay ay.
+    ops.other += plan.symmetric ? 5 : 1;
+    ops.fma += plan.symmetric ? 2 : 1;
+  }
+  for (const PlanSum& s : plan.outputs) ops += sum_operations(s, arithmetic);
+  // Symmetric: x' = pa x + pb dx and its three siblings.
+  if (plan.symmetric) {
+    ops.other += 4;
+    ops.fma += 4;
+  }
+  // The outputs: finite (x, y, dx, dy, transmittance), dx'^2 + dy'^2 < 1.
+  ops.other += finite_test * 5 + 1;
+  ops.fma += 1;
+  return ops;
 }
 
 }  // namespace polyopt

@@ -63,4 +63,39 @@ struct EvalPlan {
 /// and `use_symmetry`.
 EvalPlan make_eval_plan(const CompiledLens& lens, bool use_symmetry = true);
 
+/// How a writer of the plan (an emitted target, the CPU evaluator) spells its arithmetic where
+/// the plan leaves a choice, so that its operations can be counted (count_operations).
+struct PlanArithmetic {
+  /// A sum of more than `split_above` terms goes into `chains` partial sums (terms 0, chains,
+  /// 2 chains, ... in the first), added at the end; a shorter one is one chain.
+  std::size_t chains = 1;
+  std::size_t split_above = 0;
+  /// The partial sums start at 0 (every term, the constant's too, a multiply-add); otherwise a
+  /// chain starts with its first term (a multiply, or nothing for the constant).
+  bool from_zero = false;
+  /// Finiteness is tested as v - v == 0 (one subtraction per value), not by a library call.
+  bool finite_by_subtraction = false;
+};
+
+/// Floating-point operations per ray (comparisons are not counted).
+struct PlanOperations {
+  double fma = 0;       ///< multiply-adds: a term c * m added into a sum, x * x + y * y's second half
+  double other = 0;     ///< other flops: multiplies (every product), additions, subtractions
+  double sqrt_div = 0;  ///< square roots, divisions and asin (the fit's input change)
+  /// Flops as usually counted: a multiply-add is two.
+  double flops() const { return 2 * fma + other + sqrt_div; }
+  PlanOperations& operator+=(const PlanOperations& o) {
+    fma += o.fma;
+    other += o.other;
+    sqrt_div += o.sqrt_div;
+    return *this;
+  }
+};
+
+/// The operations one ray costs in `plan` written with `arithmetic`: the input checks, the fit's
+/// change of variables, the invariants, every product, every sum, the aperture tests and the
+/// output checks, each as the emitter (emit/emitter.h) and the evaluator (compile/evaluator.h)
+/// write them.
+PlanOperations count_operations(const EvalPlan& plan, const PlanArithmetic& arithmetic);
+
 }  // namespace polyopt

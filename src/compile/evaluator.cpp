@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "base/parallel.h"
+
 namespace polyopt {
 namespace {
 
@@ -16,6 +18,14 @@ BatchEvaluator::BatchEvaluator(const CompiledLens& c) : plan_(make_eval_plan(c))
 
 void BatchEvaluator::evaluate(const RayIn* rays, std::size_t n, TraceResult* out) const {
   evaluate_batch(*this, rays, n, out);
+}
+
+void BatchEvaluator::evaluate(const RayIn* rays, std::size_t n, TraceResult* out, unsigned threads) const {
+  // A thread is worth starting for a few thousand rays (some 100 us of work), not for fewer.
+  constexpr std::size_t kRaysPerThread = 2048;
+  parallel_chunks(
+      n, threads == 0 ? hardware_threads() : threads, kBlock, kRaysPerThread,
+      [&](std::size_t begin, std::size_t end) { evaluate_batch(*this, rays + begin, end - begin, out + begin); });
 }
 
 // The loops below are written for the compiler to vectorise across the rays of a block. Debian
@@ -81,14 +91,16 @@ void evaluate_batch(const BatchEvaluator& e, const RayIn* rays, std::size_t n, T
     for (std::size_t i = first_product; i < slots; ++i) m[i] = m[monomials[i].parent] * m[1 + monomials[i].var];
     // Eight partial sums, so consecutive terms do not wait on each other's additions (an FMA
     // takes about four cycles and two can start each cycle).
+    constexpr std::size_t kParts = kEvaluatorArithmetic.chains;
+    static_assert(kParts == 8, "the partial sums are added as eight below");
     auto sum = [&](const Sum& s) POLYOPT_ALWAYS_INLINE {
-      Lanes part[8] = {};
+      Lanes part[kParts] = {};
       const std::size_t n_terms = s.slot.size();
       const double* c = s.coefficient.data();
       const std::uint32_t* slot = s.slot.data();
       std::size_t t = 0;
-      for (; t + 8 <= n_terms; t += 8)
-        for (std::size_t k = 0; k < 8; ++k) part[k] += c[t + k] * m[slot[t + k]];
+      for (; t + kParts <= n_terms; t += kParts)
+        for (std::size_t k = 0; k < kParts; ++k) part[k] += c[t + k] * m[slot[t + k]];
       for (; t < n_terms; ++t) part[0] += c[t] * m[slot[t]];
       value = ((part[0] + part[1]) + (part[2] + part[3])) + ((part[4] + part[5]) + (part[6] + part[7]));
     };

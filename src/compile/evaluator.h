@@ -13,11 +13,19 @@
 
 namespace polyopt {
 
+/// How the evaluator spells the plan's arithmetic (for count_operations): eight partial sums per
+/// polynomial, each from 0, finiteness by std::isfinite.
+inline constexpr PlanArithmetic kEvaluatorArithmetic{8, 0, true, false};
+
 class BatchEvaluator {
  public:
   explicit BatchEvaluator(const CompiledLens& compiled);
   /// Evaluates `n` rays; out[i] as evaluate_compiled(compiled, rays[i]).
   void evaluate(const RayIn* rays, std::size_t n, TraceResult* out) const;
+  /// The same on `threads` threads (0 = all cores, base/parallel.h), each on a contiguous
+  /// chunk of whole blocks: every ray is evaluated alone, so the results are the same bits
+  /// whatever the number of threads.
+  void evaluate(const RayIn* rays, std::size_t n, TraceResult* out, unsigned threads) const;
   std::size_t num_monomials() const { return plan_.monomials.size(); }
   const EvalPlan& plan() const { return plan_; }
 

@@ -118,4 +118,80 @@ std::vector<TraceResult> trace_exact_device(OpenCLContext& context, const Lens& 
                               timings);
 }
 
+namespace {
+
+/// The refractive index at the ray's wavelength (refractive_index in the kernel).
+PlanOperations index_operations(const OpticalMaterial& material) {
+  const std::size_t n = material.coefficients().size();
+  const double pairs = static_cast<double>(n > 1 ? (n - 1) / 2 : 0);
+  PlanOperations ops;
+  ops.other = 1;  // L = lambda / 1000
+  switch (material.formula()) {
+    case DispersionFormula::constant: break;
+    case DispersionFormula::sellmeier:  // L^2, 1 + c0; per pair c L^2 / (L^2 - c'), added; sqrt
+      ops.other += 2 + 3 * pairs;
+      ops.sqrt_div += pairs + 1;
+      break;
+    case DispersionFormula::power_series:  // per pair c L^e (about two multiplies), added; sqrt
+      ops.other += 2 * pairs;
+      ops.fma += pairs;
+      ops.sqrt_div += 1;
+      break;
+    default:  // Cauchy, Herzberger, Conrady, two resonances: a few terms and quotients
+      ops.other += 6;
+      ops.fma += 4;
+      ops.sqrt_div += 2;
+      break;
+  }
+  return ops;
+}
+
+PlanOperations surface_operations(const Surface& s) {
+  PlanOperations ops = index_operations(s.material);
+  const double n_aspheric = static_cast<double>(s.aspheric.size());
+  // The intersection point p = (x, y, 0) + t d, the rim test |p|^2 <= r^2, and the step to the
+  // next vertex plane, (next - pz) / dz: also at the stop, where t = 0.
+  ops.fma += 2 + 1 + 2;
+  ops.other += 1 + 2 + 1;
+  ops.sqrt_div += 1;
+  if (s.stop) return ops;
+  // The quadric's root: a, B, C, the discriminant, sqrt, C / (B +- sqrt).
+  ops.fma += 6;
+  ops.other += 14;
+  ops.sqrt_div += 2;
+  if (n_aspheric > 0) {
+    // Newton steps on z(t) - sag(rho^2(t)) (sag by Horner's rule with its derivative), and the
+    // sag's slope once more for the normal.
+    ops.fma += kExactNewtonSteps * (9 + 2 * n_aspheric) + 4 + 2 * n_aspheric;
+    ops.other += kExactNewtonSteps * (15 + n_aspheric) + 10 + n_aspheric;
+    ops.sqrt_div += kExactNewtonSteps * 4 + 3;
+  }
+  // The unit normal (a sqrt and three divisions) and mu = d . N.
+  ops.fma += 3 + 2;
+  ops.other += 5 + 1;
+  ops.sqrt_div += 4;
+  if (s.reflect) {
+    ops.fma += 3;
+    ops.other += 4;
+  } else {
+    // Snell's law (eta, cos_t), the Fresnel rs, rp and transmittance, the new direction.
+    ops.fma += 12;
+    ops.other += 10;
+    ops.sqrt_div += 4;
+  }
+  return ops;
+}
+
+}  // namespace
+
+PlanOperations estimate_exact_operations(const Lens& lens) {
+  // The input check and dz = sqrt(1 - dx^2 - dy^2).
+  PlanOperations ops;
+  ops.fma = 1;
+  ops.other = 3;
+  ops.sqrt_div = 1;
+  for (const Surface& s : lens.surfaces) ops += surface_operations(s);
+  return ops;
+}
+
 }  // namespace polyopt

@@ -5,6 +5,7 @@
 
 #include <vector>
 
+#include "compile/eval_plan.h"
 #include "device/opencl_host.h"
 #include "optics/tracer.h"
 
@@ -20,6 +21,15 @@ constexpr int kDeviceMaxCoefficients = 22;  ///< material coefficients per surfa
 /// The lens as 40 doubles per surface. Throws Error when a surface has more than 8 aspheric
 /// terms or its material more than 22 coefficients.
 std::vector<double> pack_surfaces(const Lens& lens);
+
+/// An estimate of the operations one ray that passes costs in the kernel trace_exact, counted by
+/// hand from kernels/exact_tracer.cl per surface: its refractive index (by its dispersion
+/// formula; every surface computes one), the intersection (a quadric's root; with aspheric
+/// terms kExactNewtonSteps Newton steps besides), the rim test, and at a refracting surface the
+/// normal, Snell's law and the Fresnel transmittance, then the step to the next vertex plane.
+/// Blocked rays stop early, so cost less.
+constexpr int kExactNewtonSteps = 3;
+PlanOperations estimate_exact_operations(const Lens& lens);
 
 /// Traces `rays` through `lens` on the device with the kernel `trace_exact`, in double (the
 /// device must have fp64, otherwise Error) or, with `use_float`, in float. The image plane is at

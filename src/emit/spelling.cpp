@@ -111,7 +111,7 @@ std::string Source::sum(const PlanSum& s, const std::string& indent) const {
     }
     return out;
   };
-  constexpr std::size_t kChains = 4, kSplitAbove = 8;
+  constexpr std::size_t kChains = kEmittedArithmetic.chains, kSplitAbove = kEmittedArithmetic.split_above;
   if (terms.size() <= kSplitAbove) return chain(0, 1);
   std::string out;
   for (std::size_t k = 0; k < kChains; ++k) {

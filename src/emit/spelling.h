@@ -47,6 +47,10 @@ Target parse_target(const std::string& name, const std::string& where);
 /// "all" or a comma-separated list of target names: the targets, each once, in table order.
 std::vector<Target> parse_targets(const std::string& list, const std::string& where);
 
+/// How every target's generated code spells a plan's arithmetic (Source::sum, the finiteness
+/// tests of the emitter), for count_operations.
+inline constexpr PlanArithmetic kEmittedArithmetic{4, 8, false, true};
+
 /// Writes expressions of the generated code: the real type, its literals, and a plan's sums.
 class Source {
  public:

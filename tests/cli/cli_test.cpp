@@ -22,8 +22,11 @@
 #include <vector>
 
 #include "compile/compiler.h"
+#include "compile/eval_plan.h"
+#include "compile/evaluator.h"
 #include "compile/prescription.h"
 #include "emit/blob.h"
+#include "emit/spelling.h"
 #include "optics/material.h"
 #include "optics/paraxial.h"
 #include "optics/tracer.h"
@@ -688,6 +691,30 @@ std::vector<CsvRow> parse_result_csv(const std::string& text) {
   return rows;
 }
 
+TEST_CASE("eval gives the same rows on any number of threads; --verbose splits its time", "[cli]") {
+  TempDir dir;
+  dir.write("rays.csv", sample_rays(3000));
+  std::filesystem::copy_file(source_path("lenses/cooke_triplet.json"), dir / "lens.json");
+  const Run one = polyopt(dir, "eval lens.json rays.csv --threads 1 -o one.csv");
+  const Run two = polyopt(dir, "eval lens.json rays.csv --threads 2 --verbose -o two.csv");
+  const Run all = polyopt(dir, "eval lens.json rays.csv -o all.csv");
+  const Run exact1 = polyopt(dir, "eval lens.json rays.csv --exact --threads 1 -o exact1.csv");
+  const Run exact3 = polyopt(dir, "eval lens.json rays.csv --exact --threads 3 -o exact3.csv");
+  for (const Run* r : {&one, &two, &all, &exact1, &exact3}) REQUIRE(r->status == 0);
+  CHECK(one.err.empty());
+  CHECK(read_bytes(dir / "one.csv") == read_bytes(dir / "two.csv"));
+  CHECK(read_bytes(dir / "one.csv") == read_bytes(dir / "all.csv"));
+  CHECK(read_bytes(dir / "exact1.csv") == read_bytes(dir / "exact3.csv"));
+  CHECK(parse_result_csv(read_bytes(dir / "one.csv")).size() == 3002);
+  INFO(two.err);
+  CHECK(two.err.find("polyopt: eval: 3002 rays: parse ") == 0);
+  CHECK(two.err.find("(2 threads), write ") != std::string::npos);
+  CHECK(two.err.find("; bound by ") != std::string::npos);
+  const Run bad = polyopt(dir, "eval lens.json rays.csv --threads -2");
+  CHECK(bad.status != 0);
+  CHECK(bad.err.find("--threads") != std::string::npos);
+}
+
 TEST_CASE("eval of a blob equals eval of its prescription at the same degree", "[cli]") {
   TempDir dir;
   dir.write("rays.csv", sample_rays(300));
@@ -826,6 +853,51 @@ TEST_CASE("the written blob round-trips to the lens compiled in memory", "[cli]"
       check_same(stored.apertures[a].y, memory.apertures[a].y, fmt::format("aperture {} y", a));
     }
   }
+}
+
+TEST_CASE("bench --json gives every kernel's roofline, its operations counted from the plan", "[cli][pocl]") {
+  TempDir dir;
+  const std::string path = source_path("lenses/double_gauss_50mm.json");
+  const Run r =
+      polyopt(dir, "bench --json --rays 20000 --repeat 1 --max-degree 3 --target opencl,c " + shell_quote(path));
+  REQUIRE(r.status == 0);
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  REQUIRE(j.contains("device_peak"));
+  for (const char* key :
+       {"polynomial_kernel_float", "exact_kernel_float", "exact_kernel_double", "cpu_evaluate", "c_target_float"}) {
+    INFO(key);
+    REQUIRE(j.contains(key));
+    const nlohmann::json& k = j[key];
+    for (const char* field : {"rays_per_second", "fma_per_ray", "other_flops_per_ray", "sqrt_div_per_ray",
+                              "flops_per_ray", "bytes_per_ray", "roofline_rays_per_second", "roofline_fraction"})
+      REQUIRE(k[field].is_number());
+    // The peak it is measured against is one of the calibrations, positive and finite.
+    REQUIRE(j["device_peak"].contains(k["peak"].get<std::string>()));
+    const nlohmann::json& peak = j["device_peak"][k["peak"].get<std::string>()];
+    for (const char* field : {"fma_per_second", "divisions_per_second", "bytes_per_second"}) {
+      REQUIRE(peak[field].is_number());
+      CHECK(std::isfinite(peak[field].get<double>()));
+      CHECK(peak[field].get<double>() > 0);
+    }
+    // The bound is the least of the three, and the fraction the throughput over it.
+    const double bound = k["roofline_rays_per_second"].get<double>();
+    const double slots = k["fma_per_ray"].get<double>() + k["other_flops_per_ray"].get<double>();
+    CHECK(bound <= peak["fma_per_second"].get<double>() / slots * (1 + 1e-12));
+    CHECK(bound <= peak["bytes_per_second"].get<double>() / k["bytes_per_ray"].get<double>() * (1 + 1e-12));
+    CHECK(k["roofline_fraction"].get<double>() == Approx(k["rays_per_second"].get<double>() / bound).epsilon(1e-12));
+    CHECK(k["flops_per_ray"].get<double>() ==
+          Approx(2 * k["fma_per_ray"].get<double>() + k["other_flops_per_ray"].get<double>() +
+                 k["sqrt_div_per_ray"].get<double>()));
+  }
+  // The polynomial kernels' counts are the plan's, as the emitter and the evaluator write it.
+  const CompiledLens c = compile_lens(load_lens(path), CompileOptions{});
+  const PlanOperations emitted = count_operations(make_eval_plan(c), kEmittedArithmetic);
+  const PlanOperations evaluated = count_operations(BatchEvaluator(c).plan(), kEvaluatorArithmetic);
+  CHECK(j["polynomial_kernel_float"]["fma_per_ray"].get<double>() == emitted.fma);
+  CHECK(j["c_target_float"]["fma_per_ray"].get<double>() == emitted.fma);
+  CHECK(j["cpu_evaluate"]["fma_per_ray"].get<double>() == evaluated.fma);
+  CHECK(j["polynomial_kernel_float"]["bytes_per_ray"].get<double>() == 44);
+  CHECK(j["exact_kernel_float"]["operation_count"] == "estimate");
 }
 
 TEST_CASE("focus --json gives the library's paraxial data", "[cli]") {

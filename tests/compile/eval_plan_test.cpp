@@ -1,0 +1,145 @@
+// The evaluation plan's operation count (count_operations): on a system small enough to count
+// by hand, and against the operators in the code the emitter writes from the same plan.
+#include "compile/eval_plan.h"
+
+#include <catch2/catch.hpp>
+
+#include <string>
+#include <vector>
+
+#include "compile/evaluator.h"
+#include "compile/prescription.h"
+#include "emit/emitter.h"
+#include "emit/spelling.h"
+
+namespace polyopt {
+namespace {
+
+/// A 4-variable polynomial of the given (coefficient, exponents) terms.
+SparsePoly poly(const std::vector<std::pair<double, std::vector<int>>>& terms) {
+  SparsePoly p;
+  p.num_vars = 4;
+  for (const auto& [c, e] : terms) {
+    p.coefficients.push_back(c);
+    for (int v : e) p.exponents.push_back(static_cast<std::uint8_t>(v));
+  }
+  return p;
+}
+
+/// x' = x + 2 x^2 y, y' = 3, dx' = 0, dy' = y, transmittance 1, no aperture: general form.
+CompiledLens tiny_system() {
+  CompiledLens c;
+  c.name = "tiny";
+  c.degree = 3;
+  c.main[0] = poly({{1, {1, 0, 0, 0}}, {2, {2, 1, 0, 0}}});
+  c.main[1] = poly({{3, {0, 0, 0, 0}}});
+  c.main[2] = poly({});
+  c.main[3] = poly({{1, {0, 1, 0, 0}}});
+  c.modulation = poly({{1, {0, 0, 0, 0}}});
+  return c;
+}
+
+TEST_CASE("eval plan: the operations of a tiny system, counted by hand", "[eval_plan]") {
+  const EvalPlan plan = make_eval_plan(tiny_system());
+  // x^2 y needs x^2 first: two products.
+  REQUIRE(plan.num_products() == 2);
+
+  SECTION("as the emitter writes it") {
+    // Input: 4 finiteness subtractions, dx dx (multiply) + dy dy (multiply-add).
+    // Products: 2 multiplies. x': 1 x (multiply) + 2 x^2 y (multiply-add); y': the constant, no
+    // operation; dx': none; dy': 1 y (multiply); transmittance: the constant.
+    // Outputs: 5 finiteness subtractions, dx' dx' + dy' dy' (a multiply and a multiply-add).
+    const PlanOperations ops = count_operations(plan, kEmittedArithmetic);
+    CHECK(ops.fma == 3);
+    CHECK(ops.other == 5 + 2 + 1 + 1 + 6);
+    CHECK(ops.sqrt_div == 0);
+    CHECK(ops.flops() == 2 * 3 + 15);
+  }
+  SECTION("as the CPU evaluator does it") {
+    // Every term a multiply-add into eight partial sums from zero, which are then added (7
+    // additions per non-empty sum: x', y', dy', transmittance); no finiteness subtractions.
+    const PlanOperations ops = count_operations(plan, kEvaluatorArithmetic);
+    CHECK(ops.fma == 1 + 2 + 1 + 1 + 1 + 1);
+    CHECK(ops.other == 1 + 2 + 4 * 7 + 1);
+    CHECK(ops.sqrt_div == 0);
+  }
+}
+
+TEST_CASE("eval plan: a long sum is counted in the emitter's four chains", "[eval_plan]") {
+  // x' = 1 + x + y + ... : ten terms, the constant first, over nine distinct monomials of
+  // degree <= 2, so that the sum is split into four chains (terms 0, 4, 8 | 1, 5, 9 | ...).
+  CompiledLens c = tiny_system();
+  c.main[0] = poly({{1, {0, 0, 0, 0}},
+                    {1, {1, 0, 0, 0}},
+                    {1, {0, 1, 0, 0}},
+                    {1, {0, 0, 1, 0}},
+                    {1, {0, 0, 0, 1}},
+                    {1, {2, 0, 0, 0}},
+                    {1, {1, 1, 0, 0}},
+                    {1, {0, 2, 0, 0}},
+                    {1, {0, 0, 2, 0}},
+                    {1, {0, 0, 1, 1}}});
+  const EvalPlan plan = make_eval_plan(c);
+  const PlanOperations all = count_operations(plan, kEmittedArithmetic);
+  c.main[0] = poly({});
+  const EvalPlan without_plan = make_eval_plan(c);
+  const PlanOperations without = count_operations(without_plan, kEmittedArithmetic);
+  // The five products of degree 2, none without x'.
+  REQUIRE(plan.num_products() == 5);
+  REQUIRE(without_plan.num_products() == 0);
+  // The four chains start with terms 0 (the constant: nothing), 1, 2, 3 (multiplies); the six
+  // later terms are multiply-adds; three additions join the chains; five product multiplies.
+  CHECK(all.fma - without.fma == 6);
+  CHECK(all.other - without.other == 3 + 3 + 5);
+}
+
+/// The trace function of emitted code, without comments.
+std::string trace_function(const std::string& source, const std::string& prefix) {
+  const std::size_t start = source.find("\nstatic inline int " + prefix + "_trace(");
+  const std::size_t end = source.find("\n}\n", start);
+  std::string body;
+  std::size_t at = start;
+  while (at < end) {
+    std::size_t eol = std::min(source.find('\n', at), end);
+    std::string line = source.substr(at, eol - at);
+    const std::size_t comment = line.find("//");
+    if (comment != std::string::npos) line.erase(comment);
+    body += line + "\n";
+    at = eol + 1;
+  }
+  return body;
+}
+
+std::size_t occurrences(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+TEST_CASE("eval plan: the count matches the operators of the emitted code", "[eval_plan]") {
+  // Every binary multiply, add and subtract of the generated code is spelled with spaces around
+  // it (" * ", " + ", " - "; a leading minus is not), so counting them counts the code's flops:
+  // a multiply-add is one multiply and one addition.
+  const Lens lens = load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/double_gauss_50mm.json");
+  for (bool symmetric : {true, false}) {
+    for (int degree : {3, 5}) {
+      CompileOptions o;
+      o.degree = degree;
+      const CompiledLens c = compile_lens(lens, o);
+      EmitOptions eo;
+      eo.prefix = "lens";
+      eo.use_symmetry = symmetric;
+      const std::string body = trace_function(emit_opencl(c, eo), "lens");
+      const PlanOperations ops = count_operations(make_eval_plan(c, symmetric), kEmittedArithmetic);
+      INFO("symmetric " << symmetric << ", degree " << degree);
+      const std::size_t multiplies = occurrences(body, " * "),
+                        additions = occurrences(body, " + ") + occurrences(body, " - ");
+      CHECK(2 * ops.fma + ops.other == static_cast<double>(multiplies + additions));
+      CHECK(ops.sqrt_div == static_cast<double>(occurrences(body, " / ") + occurrences(body, "sqrt(")));
+      CHECK(ops.fma > 0);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace polyopt
