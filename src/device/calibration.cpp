@@ -20,9 +20,11 @@ constexpr std::size_t kStreamElements = std::size_t(1) << 23;  // per array: 32 
 
 // ---- OpenCL ---------------------------------------------------------------------------------
 
-// Sixteen chains of multiply-adds (64 steps) and eight of divisions (32 steps) per work item,
-// spelled out: without a loop in the kernel, PoCL vectorises it across the work items, as it
-// does the generated kernels. The results are written so that nothing is optimised away.
+// Sixteen chains of multiply-adds and eight of divisions per work item, four steps of each in
+// every iteration of a loop. In straight-line code the kernel compiler scheduled the chains one
+// after another (each then waits on its own latency); within an iteration they interleave. PoCL
+// vectorises the loop across the work items, as it does the generated kernels. The results are
+// written so that nothing is optimised away.
 constexpr const char* kCalibrationSource = R"CL(
 #ifdef CALIBRATE_DOUBLE
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
@@ -39,17 +41,21 @@ typedef float real;
 #define DIVIDE(k) x##k = b / (x##k + a);
 #define ADD(k) + x##k
 
-__kernel void fma_chains(__global real* out, real a, real b) {
+__kernel void fma_chains(__global real* out, real a, real b, int steps) {
   const size_t i = get_global_id(0);
   CHAINS16(DECLARE)
-  TIMES8(TIMES8(CHAINS16(FMA)))
+  for (int s = 0; s < steps; ++s) {
+    TIMES4(CHAINS16(FMA))
+  }
   out[i] = (real)0 CHAINS16(ADD);
 }
 
-__kernel void division_chains(__global real* out, real a, real b) {
+__kernel void division_chains(__global real* out, real a, real b, int steps) {
   const size_t i = get_global_id(0);
   CHAINS8(DECLARE)
-  TIMES8(TIMES4(CHAINS8(DIVIDE)))
+  for (int s = 0; s < steps; ++s) {
+    TIMES4(CHAINS8(DIVIDE))
+  }
   out[i] = (real)0 CHAINS8(ADD);
 }
 
@@ -58,7 +64,8 @@ __kernel void triad(__global real* a, __global const real* b, __global const rea
   a[i] = b[i] + s * c[i];
 }
 )CL";
-constexpr double kFmaPerItem = 16 * 64, kDivisionsPerItem = 8 * 32;
+constexpr int kSteps = 16;  // of the kernels' loops
+constexpr double kFmaPerItem = 16 * 4 * kSteps, kDivisionsPerItem = 8 * 4 * kSteps;
 
 /// The best rate (operations per second) of `kernel`, `per_item` operations per work item, its
 /// work items doubled until a run takes kTargetMs.
@@ -67,7 +74,7 @@ double chain_rate(OpenCLContext& context, Kernel& kernel, double per_item, Real 
   constexpr std::size_t kGroup = 64;  // as the polynomial kernel runs
   for (std::size_t items = 64 * kGroup;; items *= 2) {
     const DeviceBuffer out = context.create_buffer(items * sizeof(Real), CL_MEM_WRITE_ONLY);
-    kernel.set_args(out, a, b);
+    kernel.set_args(out, a, b, kSteps);
     double ms = context.run(kernel, items, kGroup);
     if (ms < kTargetMs && items < (std::size_t(1) << 26)) continue;
     for (int r = 1; r < kRuns; ++r) ms = std::min(ms, context.run(kernel, items, kGroup));
