@@ -41,8 +41,13 @@ for name, entry in config["lenses"].items():
         if best is None or j["field_0_80"]["rms_position_error_um"] < best[1]["field_0_80"]["rms_position_error_um"]:
             best = (d, j)
     degree = entry["fit"]["degree"]
-    fit = run("validate", path, "--fit", "--degree", str(degree), "--json", *extra)
-    bench = run("bench", path, "--fit", "--degree", str(degree), "--rays", "200000", "--repeat", "1", "--json")
+    # The compile options the regression sets for this fit besides its degree.
+    options = ["--prune-apertures"] if entry["fit"].get("prune_apertures") else []
+    if entry["fit"].get("aperture_degree"):
+        options += ["--aperture-degree", str(entry["fit"]["aperture_degree"])]
+    fit = run("validate", path, "--fit", "--degree", str(degree), *options, "--json", *extra)
+    bench = run("bench", path, "--fit", "--degree", str(degree), *options, "--rays", "200000", "--repeat", "1",
+                "--json")
     t, f = zones(best[1]), zones(fit)
     print(f"| {name} | {best[0]}, {best[1]['terms']}, {t[0]:.3g} / {t[1]:.3g} / {t[2]:.3g} "
           f"| {degree}, {fit['terms']}, {f[0]:.3g} / {f[1]:.3g} / {f[2]:.3g} "

@@ -41,9 +41,17 @@ def limit(value):
     return float(f"{math.ceil(v / scale) * scale:.3g}")
 
 
+def options(run):
+    """The compile options a run sets besides its degree."""
+    flags = ["--prune-apertures"] if run.get("prune_apertures") else []
+    if run.get("aperture_degree"):
+        flags += ["--aperture-degree", str(run["aperture_degree"])]
+    return flags
+
+
 def measure(name, kind, run):
     out = subprocess.run([binary, "validate", os.path.join(root, "lenses", name), *FLAGS[kind], "--degree",
-                          str(run["degree"]), "--rays", str(config["rays"]), "--json"],
+                          str(run["degree"]), *options(run), "--rays", str(config["rays"]), "--json"],
                          check=True, capture_output=True, text=True).stdout
     j = json.loads(out)
     run["rays"] = j["rays"]

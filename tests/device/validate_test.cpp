@@ -73,6 +73,9 @@ void check_run(const std::string& name, const std::string& kind, const nlohmann:
                int rays) {
   const Lens lens = load_lens(lens_path(name));
   options.degree = limits.at("degree").get<int>();
+  // The compile options a run may set (compile --prune-apertures, --aperture-degree).
+  options.prune_apertures = limits.value("prune_apertures", false);
+  options.aperture_degree = limits.value("aperture_degree", 0);
   ValidateOptions vo;
   vo.compile = options;
   vo.rays = rays;
