@@ -37,6 +37,7 @@ endfunction()
 polyopt_embed(glass_catalog_cpp src/optics/glass_catalog.json embedded_glass_catalog)
 polyopt_embed(exact_tracer_cl_cpp kernels/exact_tracer.cl embedded_exact_tracer_kernel)
 polyopt_embed(blob_header_cpp kernels/polyopt_blob.h embedded_blob_header)
+polyopt_embed(render_cl_cpp kernels/render.cl embedded_render_kernel)
 
 add_library(polyopt STATIC
   src/base/atomic_file.cpp
@@ -74,7 +75,9 @@ add_library(polyopt STATIC
   src/device/c_target.cpp
   src/render/image.cpp
   src/render/scene.cpp
+  src/render/scene_file.cpp
   src/render/renderer.cpp
+  src/render/device_renderer.cpp
   src/plot/svg.cpp
   src/plot/axes.cpp
   src/plot/field_rays.cpp
@@ -89,6 +92,7 @@ add_library(polyopt STATIC
   ${glass_catalog_cpp}
   ${exact_tracer_cl_cpp}
   ${blob_header_cpp}
+  ${render_cl_cpp}
 )
 add_library(polyopt::polyopt ALIAS polyopt)
 target_include_directories(polyopt PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src" "${CMAKE_CURRENT_SOURCE_DIR}/kernels")
@@ -162,6 +166,9 @@ if(POLYOPT_BUILD_TESTS)
     tests/device/validate_test.cpp
     tests/render/image_test.cpp
     tests/render/renderer_test.cpp
+    tests/render/device_renderer_test.cpp
+    tests/render/scene_test.cpp
+    tests/render/scene_file_test.cpp
     tests/lenses/corpus_test.cpp
     tests/cli/cli_test.cpp
     tests/plot/plot_test.cpp

@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# The README's "Rendering" gallery: corpus lenses rendered through the polynomials and through
-# the exact aiming with the same seed, the chart and the bokeh scene, and the PSNR between them.
+# The README's "Rendering" gallery: corpus lenses rendered through the polynomials (the render
+# kernel on the default OpenCL device, float) and through the exact aiming (CPU) with the same
+# seed, the chart and the bokeh scene, and the PSNR between them; then the example scene file
+# (docs/scenes/example.json) through the double Gauss.
 # Writes docs/images/render_<case>_<scene>_{poly,exact}.png and prints the README table.
-# Usage: scripts/render_gallery.sh [WIDTH] [SPP]   (defaults 200 and 8; about 3 min on 2 cores)
+# Usage: scripts/render_gallery.sh [WIDTH] [SPP]   (defaults 200 and 8; about 2 min on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 polyopt=build/polyopt
@@ -22,8 +24,10 @@ echo "| lens | options | scene | polynomials | exact | PSNR |"
 echo "|---|---|---|---|---|---|"
 for c in "${cases[@]}"; do
   IFS='|' read -r name lens compile render <<<"$c"
-  for scene in chart bokeh; do
-    base="render_${name}_${scene}"
+  scenes="chart bokeh"
+  [ "$name" = double_gauss_open ] && scenes="chart bokeh docs/scenes/example.json"
+  for scene in $scenes; do
+    base="render_${name}_$(basename "$scene" .json)"
     # shellcheck disable=SC2086
     $polyopt render "$lens" $compile $render --scene "$scene" --width "$width" --spp "$spp" \
       -o "$out/${base}_poly.png" --raw "$tmp/poly.pfm" 2>/dev/null

@@ -88,6 +88,43 @@ void write_png(const Image& image, const std::string& path, double exposure) {
   write_file_atomically(path, bytes);
 }
 
+namespace {
+double srgb_to_linear(double s) { return s <= 0.04045 ? s / 12.92 : std::pow((s + 0.055) / 1.055, 2.4); }
+}  // namespace
+
+Image read_png(const std::string& bytes, const std::string& where, std::size_t max_pixels) {
+  // libpng's simplified API: it converts every PNG colour type to 8-bit RGB.
+  png_image png{};
+  png.version = PNG_IMAGE_VERSION;
+  if (!png_image_begin_read_from_memory(&png, bytes.data(), bytes.size()))
+    throw Error(where, std::string("not a readable PNG: ") + png.message);
+  if (static_cast<std::size_t>(png.width) * png.height > max_pixels) {
+    png_image_free(&png);
+    throw Error(where,
+                fmt::format("the PNG is {} x {} pixels: more than the {} allowed", png.width, png.height, max_pixels));
+  }
+  png.format = PNG_FORMAT_RGB;
+  std::vector<unsigned char> pixels(PNG_IMAGE_SIZE(png));
+  if (!png_image_finish_read(&png, nullptr, pixels.data(), 0, nullptr))
+    throw Error(where, std::string("not a readable PNG: ") + png.message);
+  Image image;
+  image.width = static_cast<int>(png.width);
+  image.height = static_cast<int>(png.height);
+  float linear[256];
+  for (int v = 0; v < 256; ++v) linear[v] = static_cast<float>(srgb_to_linear(v / 255.0));
+  image.rgb.resize(pixels.size());
+  for (std::size_t i = 0; i < pixels.size(); ++i) image.rgb[i] = linear[pixels[i]];
+  return image;
+}
+
+Image read_png(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path, std::string("cannot open: ") + std::strerror(errno));
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  return read_png(bytes.str(), path);
+}
+
 ImageDifference compare_images(const Image& a, const Image& b) {
   if (a.width != b.width || a.height != b.height)
     throw Error("--compare",

@@ -1,5 +1,5 @@
 // Linear RGB images: PFM in and out (floats, as rendered), PNG out (sRGB, 8
-// bits, libpng), and the RMS / PSNR between two renders.
+// bits, libpng) and in (scene textures), and the RMS / PSNR between two renders.
 #pragma once
 
 #include <istream>
@@ -24,6 +24,12 @@ Image read_pfm(const std::string& path);
 /// Writes sRGB 8-bit PNG: each linear value times 2^exposure, clamped to [0,
 /// 1], sRGB-encoded.
 void write_png(const Image& image, const std::string& path, double exposure = 0);
+
+/// Reads a PNG (any bit depth and colour type libpng reads: grey, palette, alpha dropped) as
+/// linear RGB, undoing the sRGB encoding; throws Error naming `where` when it is not one, or is
+/// larger than `max_pixels`.
+Image read_png(const std::string& bytes, const std::string& where, std::size_t max_pixels = std::size_t{1} << 24);
+Image read_png(const std::string& path);
 
 struct ImageDifference {
   double rms = 0;      ///< root mean square over all channels of all pixels

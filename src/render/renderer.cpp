@@ -6,42 +6,60 @@
 #include <chrono>
 #include <cmath>
 #include <mutex>
-#include <random>
 #include <thread>
 #include <vector>
 
 #include "base/error.h"
 #include "compile/sampling.h"
+#include "render/sample_rng.h"
 
 namespace polyopt {
 
-Image render(const Lens& lens, const CompiledLens& compiled, const RenderOptions& o, RenderStats* stats,
-             const std::function<void(double)>& progress) {
+RenderPlan plan_render(const Lens& lens, const CompiledLens& compiled, const RenderOptions& o) {
   if (o.width < 1 || o.width > 16384) throw Error("--width", fmt::format("{} is not in 1..16384", o.width));
   if (o.height < 0 || o.height > 16384) throw Error("--height", fmt::format("{} is not in 1..16384", o.height));
   if (o.spp < 1 || o.spp > 1 << 20) throw Error("--spp", fmt::format("{} is not in 1..1048576", o.spp));
+  RenderPlan plan;
+  plan.width = o.width;
+  plan.height =
+      o.height > 0 ? o.height
+                   : std::max(1, static_cast<int>(std::lround(o.width * lens.sensor_height_mm / lens.sensor_width_mm)));
+  plan.sensor_width_mm = lens.sensor_width_mm;
+  plan.sensor_height_mm = lens.sensor_height_mm;
+  if (o.scene_file) {
+    plan.scene = *o.scene_file;
+  } else {
+    const double efl = std::abs(compiled.paraxial.x.efl);
+    plan.scene = builtin_scene(o.scene, lens.object_at_infinity ? INFINITY : lens.object_distance_mm,
+                               0.5 * lens.sensor_width_mm / efl, efl);
+  }
+  sort_near_to_far(plan.scene);
+  const bool spectral = compiled.num_vars == 5;
+  plan.channels = spectral ? 3 : 1;
+  plan.lambda_nm[0] = spectral ? 610.0 : compiled.wavelength_nm;
+  plan.lambda_nm[1] = compiled.wavelength_nm;
+  plan.lambda_nm[2] = spectral ? 465.0 : compiled.wavelength_nm;
+  const double n_eff = compiled.paraxial.y.f_number / o.stop_scale;
+  plan.norm = std::isfinite(n_eff) && n_eff > 0 ? 4 * n_eff * n_eff / M_PI : 1;
+  return plan;
+}
+
+Image render(const Lens& lens, const CompiledLens& compiled, const RenderOptions& o, RenderStats* stats,
+             const std::function<void(double)>& progress) {
+  const RenderPlan plan = plan_render(lens, compiled, o);
   const auto start = std::chrono::steady_clock::now();
   const ApertureSampler poly(compiled);
   std::unique_ptr<ExactApertureSampler> exact;
   if (o.exact) exact = std::make_unique<ExactApertureSampler>(lens, compiled);
 
   Image image;
-  image.width = o.width;
-  image.height =
-      o.height > 0 ? o.height
-                   : std::max(1, static_cast<int>(std::lround(o.width * lens.sensor_height_mm / lens.sensor_width_mm)));
+  image.width = plan.width;
+  image.height = plan.height;
   image.rgb.assign(3 * static_cast<std::size_t>(image.width) * image.height, 0.f);
-
-  Scene scene;
-  scene.kind = o.scene;
-  scene.focus_distance_mm = lens.object_at_infinity ? INFINITY : lens.object_distance_mm;
-  scene.efl_mm = std::abs(compiled.paraxial.x.efl);
-  scene.half_field_tan = 0.5 * lens.sensor_width_mm / scene.efl_mm;
-  const bool spectral = compiled.num_vars == 5;
-  const double lambdas[3] = {spectral ? 610.0 : compiled.wavelength_nm, compiled.wavelength_nm,
-                             spectral ? 465.0 : compiled.wavelength_nm};
-  const double n_eff = compiled.paraxial.y.f_number / o.stop_scale;
-  const double norm = std::isfinite(n_eff) && n_eff > 0 ? 4 * n_eff * n_eff / M_PI : 1;
+  const Scene& scene = plan.scene;
+  const bool spectral = plan.channels == 3;
+  const double* lambdas = plan.lambda_nm;
+  const double norm = plan.norm;
 
   const ExactReference ref = exact_reference(lens, compiled);
   std::atomic<int> next_row{0}, rows_done{0};
@@ -51,17 +69,14 @@ Image render(const Lens& lens, const CompiledLens& compiled, const RenderOptions
     for (int y; (y = next_row++) < image.height;) {
       std::size_t row_samples = 0, row_valid = 0, row_iterations = 0;
       for (int x = 0; x < image.width; ++x) {
-        // One stream per pixel: the picture does not depend on the threads, and
-        // poly and exact renders with one seed draw the same points.
-        std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(y) * image.width + x);
-        std::uniform_real_distribution<double> uniform(0, 1);
         double sum[3] = {0, 0, 0};
         for (int s = 0; s < o.spp; ++s) {
-          // The picture is upright: the lens inverts it on the sensor.
-          const double sensor[2] = {-((x + uniform(rng)) / image.width - 0.5) * lens.sensor_width_mm,
-                                    ((y + uniform(rng)) / image.height - 0.5) * lens.sensor_height_mm};
-          const double r = std::sqrt(uniform(rng)), phi = 2 * M_PI * uniform(rng);
-          const double uv[2] = {std::min(1.0, r) * std::cos(phi), std::min(1.0, r) * std::sin(phi)};
+          // Counter-based: the picture does not depend on the threads, and poly, exact and device
+          // renders with one seed draw the same points.
+          const PixelSample ps =
+              pixel_sample(o.seed, x, y, s, image.width, image.height, plan.sensor_width_mm, plan.sensor_height_mm);
+          const double* sensor = ps.sensor;
+          const double* uv = ps.stop;
           for (int c = 0; c < (spectral ? 3 : 1); ++c) {
             const ApertureSample a = exact ? exact->sample(sensor, uv, lambdas[c], o.stop_scale)
                                            : poly.sample(sensor, uv, lambdas[c], o.stop_scale);

@@ -1,8 +1,9 @@
 // A small physically based renderer through a compiled lens (docs/sampling.md):
 // per pixel it draws sensor points over the pixel and stop points uniformly
 // over the (stopped-down) stop, finds the ray with sample_aperture (or the
-// exact aiming), and adds weight x scene radiance. CPU threads over rows; the
-// OpenCL kernel P_sample_rays is the device form of the same sampler.
+// exact aiming), and adds weight x scene radiance. CPU threads over rows: the reference, and
+// the only path for the exact aiming; render/device_renderer.h is the same render in an OpenCL
+// kernel through the emitted PREFIX_sample_aperture.
 #pragma once
 
 #include <cstdint>
@@ -21,8 +22,10 @@ struct RenderOptions {
   double stop_scale = 1;        ///< stopping down (stop_scale_for_fstop)
   bool exact = false;           ///< the exact aiming instead of the polynomials
   SceneKind scene = SceneKind::chart;
-  std::uint64_t seed = 1;  ///< same seed, same sensor and stop points (poly and exact alike)
-  int threads = 0;         ///< 0 = the hardware's
+  const Scene* scene_file = nullptr;  ///< a loaded SCENE.json, instead of `scene`
+  std::uint64_t seed = 1;             ///< same seed, same sensor and stop points (poly and exact alike)
+  int threads = 0;                    ///< 0 = the hardware's
+  bool double_precision = false;      ///< the device kernel in double (the CPU always is)
 };
 
 struct RenderStats {
@@ -30,7 +33,20 @@ struct RenderStats {
               valid = 0;  ///< rays sampled (per wavelength) and those with weight > 0
   double seconds = 0;
   double mean_iterations = 0;  ///< Newton steps per converged polynomial sample
+  double kernel_seconds = 0;   ///< the device render's kernels alone (0 on the CPU)
 };
+
+/// What the CPU and the device renders share: the picture's size, the scene, the wavelengths
+/// of the three channels and the normalisation. Checks the options (Error naming the flag).
+struct RenderPlan {
+  int width = 0, height = 0;
+  double sensor_width_mm = 0, sensor_height_mm = 0;
+  Scene scene;
+  int channels = 1;  ///< wavelengths sampled: 3 (R, G, B) for a spectral system, else 1 for all
+  double lambda_nm[3] = {0, 0, 0};
+  double norm = 1;  ///< pixel = irradiance * norm, norm = 4 N^2 / pi
+};
+RenderPlan plan_render(const Lens& lens, const CompiledLens& compiled, const RenderOptions& options);
 
 /// Renders `scene` through `compiled` (made from `lens`). A spectral system (5
 /// variables) is sampled at 610, 550 and 465 nm for R, G and B (chromatic

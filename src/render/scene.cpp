@@ -14,13 +14,9 @@ SceneKind parse_scene(const std::string& name, const std::string& where) {
               "unknown scene '" + name + "': expected chart or bokeh" + did_you_mean(name, {"chart", "bokeh"}, 2));
 }
 
-namespace {
-
-/// The chart at chart coordinates (cx, cy), +-1 = the half field along x.
-std::array<double, 3> chart(double cx, double cy) {
+std::array<double, 3> chart_pattern(double cx, double cy) {
   const double white = 0.8, black = 0.03;
-  // A Siemens star in the centre: 36 spokes, resolution falls toward its
-  // middle.
+  // A Siemens star in the centre: 36 spokes, resolution falls toward its middle.
   const double r = std::hypot(cx, cy);
   if (r < 0.22) {
     const double phi = std::atan2(cy, cx);
@@ -43,45 +39,77 @@ std::array<double, 3> chart(double cx, double cy) {
   return {white, white, white};
 }
 
-}  // namespace
-
 std::array<double, 3> Scene::radiance(double x, double y, double dx, double dy) const {
   const double dz = std::sqrt(std::max(1e-12, 1 - dx * dx - dy * dy));
   const double tx = dx / dz, ty = dy / dz;  // slopes
-  if (kind == SceneKind::chart) {
-    // Followed back to the focused plane (z = -D), or its direction at
-    // infinity.
-    if (std::isfinite(focus_distance_mm)) {
-      const double scale = focus_distance_mm * half_field_tan;
-      return chart((x - focus_distance_mm * tx) / scale, (y - focus_distance_mm * ty) / scale);
+  for (const ScenePrimitive& p : primitives) {
+    // Followed back to the plane (z = -distance), or at infinity the slopes toward the source,
+    // the limit of the point hit over the distance.
+    const bool far = !std::isfinite(p.distance_mm);
+    const double qx = (far ? -tx : x - p.distance_mm * tx) - p.centre[0];
+    const double qy = (far ? -ty : y - p.distance_mm * ty) - p.centre[1];
+    if (p.shape == ScenePrimitive::Shape::disc) {
+      if (qx * qx + qy * qy < p.half_size[0] * p.half_size[0]) return p.rgb;
+      continue;
     }
-    return chart(tx / half_field_tan, ty / half_field_tan);
+    const double sx = qx / p.half_size[0], sy = qy / p.half_size[1];
+    if (p.bounded && !(std::abs(sx) <= 1 && std::abs(sy) <= 1)) continue;
+    std::array<double, 3> f{1, 1, 1};
+    if (p.pattern == Pattern::chart) {
+      f = chart_pattern(sx, sy);
+    } else if (p.pattern == Pattern::texture) {
+      // Nearest texel; s = (-1, +1) is the top left corner.
+      const Texture& t = textures[static_cast<std::size_t>(p.texture)];
+      const int col = std::clamp(static_cast<int>(std::floor(0.5 * (sx + 1) * t.width)), 0, t.width - 1);
+      const int row = std::clamp(static_cast<int>(std::floor(0.5 * (1 - sy) * t.height)), 0, t.height - 1);
+      const float* texel = &t.rgb[3 * (static_cast<std::size_t>(row) * t.width + col)];
+      f = {texel[0], texel[1], texel[2]};
+    }
+    return {f[0] * p.rgb[0], f[1] * p.rgb[1], f[2] * p.rgb[2]};
   }
-  // Bokeh: a 3 x 3 grid of disc lights over the field at each of three
-  // distances (near, a middle one, and the focus), the nearest hit wins. Disc
-  // radius: 0.4 % of the distance.
-  const double focus = std::isfinite(focus_distance_mm) ? focus_distance_mm : INFINITY;
-  const double distances[3] = {std::isfinite(focus) ? 0.3 * focus : 15 * efl_mm,
-                               std::isfinite(focus) ? 0.6 * focus : 60 * efl_mm, focus};
+  return {0, 0, 0};
+}
+
+void sort_near_to_far(Scene& scene) {
+  std::stable_sort(scene.primitives.begin(), scene.primitives.end(),
+                   [](const ScenePrimitive& a, const ScenePrimitive& b) { return a.distance_mm < b.distance_mm; });
+}
+
+Scene builtin_scene(SceneKind kind, double focus_distance_mm, double half_field_tan, double efl_mm) {
+  Scene scene;
+  const bool finite = std::isfinite(focus_distance_mm);
+  if (kind == SceneKind::chart) {
+    // The chart fills the field along x on the focused plane (or the directions at infinity).
+    ScenePrimitive chart;
+    chart.distance_mm = finite ? focus_distance_mm : INFINITY;
+    const double half = finite ? focus_distance_mm * half_field_tan : half_field_tan;
+    chart.half_size = {half, half};
+    chart.bounded = false;
+    chart.pattern = Pattern::chart;
+    scene.primitives.push_back(chart);
+    return scene;
+  }
+  // Bokeh: a 3 x 3 grid of disc lights over the field at each of three distances (near, a middle
+  // one, and the focus). Disc radius: 0.4 % of the distance (an angular radius of 0.004).
+  const double distances[3] = {finite ? 0.3 * focus_distance_mm : 15 * efl_mm,
+                               finite ? 0.6 * focus_distance_mm : 60 * efl_mm, finite ? focus_distance_mm : INFINITY};
   const double colours[3][3] = {{4, 2.4, 1.2}, {1.5, 3.5, 1.5}, {1.5, 2.5, 5}};
   for (int k = 0; k < 3; ++k) {
     const double d = distances[k];
-    const double offset = (k - 1) * 0.12;  // the three grids are staggered so they do not hide each other
+    const double scale = std::isfinite(d) ? d : 1;  // mm on the plane per unit slope (1 at infinity)
+    const double offset = (k - 1) * 0.12;           // the three grids are staggered so they do not hide each other
     for (int i = -1; i <= 1; ++i)
       for (int j = -1; j <= 1; ++j) {
-        const double ax = (0.6 * i + offset) * half_field_tan, ay = (0.5 * j + offset) * half_field_tan;
-        const double radius = 0.004;  // as a slope: the disc's angular radius
-        double ex, ey;
-        if (std::isfinite(d)) {
-          ex = (x - d * tx) / d + ax,
-          ey = (y - d * ty) / d + ay;  // the hit point over d, minus the light's
-        } else {
-          ex = tx + ax, ey = ty + ay;
-        }
-        if (ex * ex + ey * ey < radius * radius) return {colours[k][0], colours[k][1], colours[k][2]};
+        ScenePrimitive light;
+        light.shape = ScenePrimitive::Shape::disc;
+        light.distance_mm = d;
+        light.centre = {-(0.6 * i + offset) * half_field_tan * scale, -(0.5 * j + offset) * half_field_tan * scale};
+        light.half_size = {0.004 * scale, 0.004 * scale};
+        light.rgb = {colours[k][0], colours[k][1], colours[k][2]};
+        scene.primitives.push_back(light);
       }
   }
-  return {0, 0, 0};
+  return scene;
 }
 
 }  // namespace polyopt

@@ -633,6 +633,22 @@ std::vector<BadInput> bad_inputs() {
        "render lens.json --width 0 -o out/a.png",
        1,
        error_line("--width: 0 is not in 1..16384")},
+      {"render: scene file with an unknown key",
+       {{"lens.json", singlet()}, {"s.json", R"({"lights": [{"distance_mm": 100, "radius": 2, "radiance": 1}]})"}},
+       "render lens.json --scene s.json -o out/a.png",
+       1,
+       error_line("s.json: /lights/0: unknown key 'radius' (did you mean 'radius_mm'?)")},
+      {"render: scene file with a missing texture",
+       {{"lens.json", singlet()},
+        {"s.json", R"({"planes": [{"distance_mm": 100, "size_mm": [10, 10], "texture": "gone.png"}]})"}},
+       "render lens.json --scene s.json -o out/a.png",
+       1,
+       error_line("s.json: /planes/0/texture: cannot open 'gone.png': No such file or directory")},
+      {"render: --exact on a device",
+       {{"lens.json", singlet()}},
+       "render lens.json --exact --device pthread -o out/a.png",
+       1,
+       error_line("--device: --exact runs on the CPU")},
       {"render --compare: not a PFM",
        {{"a.pfm", "P6\n1 1\n255\nabc"}},
        "render --compare a.pfm a.pfm",
@@ -1106,6 +1122,21 @@ TEST_CASE("sample: the rays found land on the sensor points through the exact le
   CHECK(p[3][5] == "0");
   CHECK(p[3][4] == "0");
   CHECK(p[3][7] != "converged");
+}
+
+TEST_CASE("render: the device, the CPU reference and a scene file", "[cli]") {
+  TempDir dir;
+  dir.write("lens.json", singlet());
+  dir.write("s.json", R"({"planes": [{"distance_mm": 5000, "size_mm": [4000, 4000], "radiance": [0.5, 0.2, 0.1]}],
+                          "lights": [{"distance_mm": 3000, "radius_mm": 100, "radiance": 4}]})");
+  const Run device = polyopt(dir, "render lens.json --scene s.json --width 24 --spp 2 --double --raw d.pfm");
+  REQUIRE(device.status == 0);
+  CHECK(device.err.find("in the kernel) on ") != std::string::npos);
+  const Run cpu = polyopt(dir, "render lens.json --scene s.json --width 24 --spp 2 --cpu --raw c.pfm");
+  REQUIRE(cpu.status == 0);
+  CHECK(cpu.err.find("on the CPU") != std::string::npos);
+  // The same samples in double on both: the same picture to the Newton tolerance.
+  CHECK(polyopt(dir, "render --compare c.pfm d.pfm --max-rms 1e-6").status == 0);
 }
 
 TEST_CASE("render: PNG and PFM of the same picture; --compare of a render with itself", "[cli]") {

@@ -1,0 +1,114 @@
+// The render kernel on PoCL against the CPU reference renderer: the same lens, scene, options and
+// seed draw the same sensor and stop points, so in double the two pictures are the same up to
+// the Newton tolerance (1e-8 mm), and in float up to the samples that float rounding moves
+// across an edge of the scene.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "base/error.h"
+#include "compile/compiler.h"
+#include "compile/prescription.h"
+#include "compile/sampling.h"
+#include "render/device_renderer.h"
+#include "render/image.h"
+#include "render/renderer.h"
+
+using namespace polyopt;
+
+namespace {
+OpenCLContext& device() {
+  static OpenCLContext context("");
+  return context;
+}
+Lens lens_file(const std::string& name) { return load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/" + name); }
+}  // namespace
+
+TEST_CASE("render on the device: the kernel makes the CPU reference's picture", "[pocl][render]") {
+  const Lens lens = lens_file("cooke_triplet.json");
+  CompileOptions co;
+  co.degree = 5;
+  const CompiledLens forward = compile_lens(lens, co);
+  co.reverse = true;
+  const CompiledLens reverse = compile_lens(lens, co);
+  struct Case {
+    const char* name;
+    const CompiledLens* compiled;
+    SceneKind scene;
+    double fstop_factor;
+    bool double_precision;
+    double min_psnr_db;
+  };
+  // Double: the same samples through two implementations of one Newton solver (the library's
+  // ApertureSampler and the emitted lens_sample_aperture) differ by their tolerance, 1e-8 mm;
+  // a sample that close to an edge of the chart is one in ~1e7, so the pictures agree to the
+  // weights' rounding: far above 100 dB. Float: the residual tolerance is 2e-5 mm and the
+  // arithmetic 6e-8 relative; a sample within that of an edge of the chart changes its pixel by
+  // up to the chart's contrast over spp, which a few hundred samples in ~10^4 keep above 40 dB,
+  // the target the issue sets for polynomial against exact.
+  for (const Case& k : {Case{"chart, double", &forward, SceneKind::chart, 1, true, 100},
+                        Case{"chart stopped down, double", &forward, SceneKind::chart, 2, true, 100},
+                        Case{"bokeh, double", &forward, SceneKind::bokeh, 1, true, 100},
+                        Case{"chart, reverse lens, double", &reverse, SceneKind::chart, 1, true, 100},
+                        Case{"chart, float", &forward, SceneKind::chart, 1, false, 40}}) {
+    const CompiledLens& c = *k.compiled;
+    RenderOptions o;
+    o.width = 36;
+    o.spp = 4;
+    o.seed = 3;
+    o.scene = k.scene;
+    o.double_precision = k.double_precision;
+    o.stop_scale = stop_scale_for_fstop(c, k.fstop_factor * c.paraxial.y.f_number, "test");
+    RenderStats cpu_stats, device_stats;
+    const Image cpu = render(lens, c, o, &cpu_stats);
+    const Image gpu = render_device(device(), lens, c, o, &device_stats);
+    const ImageDifference d = compare_images(cpu, gpu);
+    INFO(k.name << ": rms " << d.rms << ", peak " << d.peak << ", PSNR " << d.psnr_db << " dB; samples with weight "
+                << cpu_stats.valid << " CPU, " << device_stats.valid << " device of " << device_stats.samples
+                << "; Newton steps " << cpu_stats.mean_iterations << " CPU, " << device_stats.mean_iterations
+                << " device");
+    REQUIRE(gpu.width == cpu.width);
+    REQUIRE(gpu.height == cpu.height);
+    CHECK(device_stats.samples == cpu_stats.samples);
+    CHECK(d.peak > 0.1);  // something is lit
+    CHECK(d.psnr_db >= k.min_psnr_db);
+    if (k.double_precision) {
+      CHECK(device_stats.valid == cpu_stats.valid);
+    } else {
+      CHECK(std::abs(double(device_stats.valid) / cpu_stats.valid - 1) < 0.01);
+    }
+    CHECK(device_stats.mean_iterations > 0);
+  }
+}
+
+TEST_CASE("render on the device: a spectral lens, blocks of pixels, and what it refuses", "[pocl][render]") {
+  const Lens lens = lens_file("cooke_triplet.json");
+  CompileOptions co;
+  co.degree = 4;
+  co.spectral = true;
+  const CompiledLens c = compile_lens(lens, co);
+  RenderOptions o;
+  // About 2^18 samples per launch: 20 x 13 pixels at 600 samples and 3 wavelengths take 2.
+  o.width = 20;
+  o.spp = 600;
+  o.double_precision = true;
+  RenderStats s;
+  int launches = 0;
+  const Image gpu = render_device(device(), lens, c, o, &s, [&](double) { ++launches; });
+  CHECK(launches >= 2);
+  CHECK(s.samples == 20u * 13 * 600 * 3);
+  // The spectral path against the CPU at few samples (the CPU is ~100 times slower).
+  RenderOptions small = o;
+  small.spp = 2;
+  const Image a = render(lens, c, small), b = render_device(device(), lens, c, small);
+  CHECK(compare_images(a, b).psnr_db >= 100);
+  // Every pixel of the big render was written (a missed block would stay black while the
+  // chart is lit everywhere).
+  for (int y = 0; y < gpu.height; ++y)
+    for (int x = 0; x < gpu.width; ++x) {
+      INFO("pixel " << x << ", " << y);
+      CHECK(gpu.at(x, y)[0] + gpu.at(x, y)[1] + gpu.at(x, y)[2] > 0);
+    }
+  o.exact = true;
+  CHECK_THROWS_WITH(render_device(device(), lens, c, o), Catch::Contains("--exact") && Catch::Contains("CPU"));
+}
