@@ -1,6 +1,7 @@
 // polyopt sample: aperture sampling of (sensor point, stop point) pairs from a
 // CSV file, through the polynomials (Newton on their derivatives) or, with
-// --exact, the exact aiming.
+// --exact, the exact aiming; with --from-object, light tracing of (object point
+// or direction, stop point) pairs to the sensor.
 #include <fmt/format.h>
 
 #include <cerrno>
@@ -40,6 +41,7 @@ struct SampleCommand final : Command {
   std::string input, points_path, out_path;
   bool exact = false;
   double fstop = NAN;
+  std::string from_object;
   CompileFlags flags;
   void setup(CLI::App* app) override {
     app->add_option("LENS", input, "LENS.json (compiled on the fly)")->required();
@@ -50,6 +52,10 @@ struct SampleCommand final : Command {
     app->add_option("-o,--output", out_path, "Output CSV (default: standard output)");
     app->add_flag("--exact", exact, "Aim with the exact tracer (the reference) instead of the polynomials");
     app->add_option("--fstop", fstop, "Stop down to this f-number (scales the stop radius; no recompile)");
+    app->add_option("--from-object", from_object,
+                    "Light tracing: x,y of POINTS are an object point at this distance before the first vertex "
+                    "(mm), or with 'infinity' the direction cosines dx,dy of an object at infinity; the output "
+                    "adds where the ray lands on the sensor");
     flags.add(app, true);
   }
   int run() override {
@@ -60,6 +66,19 @@ struct SampleCommand final : Command {
     const Lens lens = load_lens(input);
     const CompiledLens compiled = compile_lens(lens, flags.options());
     const double scale = std::isnan(fstop) ? 1.0 : stop_scale_for_fstop(compiled, fstop, "--fstop");
+    // Light tracing: the object distance, 0 for infinity (trace_light's convention).
+    const bool light = !from_object.empty();
+    double object_distance = 0;
+    if (light && from_object != "infinity") {
+      char* end = nullptr;
+      object_distance = std::strtod(from_object.c_str(), &end);
+      if (*end != '\0' || !std::isfinite(object_distance) || !(object_distance > 0))
+        throw Error("--from-object", fmt::format("'{}' is not a distance in mm > 0 or 'infinity'", from_object));
+    }
+    if (light && !exact && compiled.reverse)
+      throw Error("--from-object",
+                  "light tracing starts on the object side: it needs a forward lens (without "
+                  "--reverse), or --exact");
     std::unique_ptr<ApertureSampler> poly;
     std::unique_ptr<ExactApertureSampler> reference;
     if (exact)
@@ -82,7 +101,8 @@ struct SampleCommand final : Command {
     std::unique_ptr<AtomicOutput> output;
     if (!out_path.empty()) output = std::make_unique<AtomicOutput>(out_path);
     std::ostream& out = output ? output->stream() : std::cout;
-    out << "x,y,dx,dy,weight,valid,iterations,reason\n";
+    out << (light ? "x,y,dx,dy,sensor_x,sensor_y,weight,valid,iterations,reason\n"
+                  : "x,y,dx,dy,weight,valid,iterations,reason\n");
     const char* names[] = {"x", "y", "u", "v", "lambda_nm"};
     while (std::getline(file, line)) {
       ++line_number;
@@ -108,6 +128,20 @@ struct SampleCommand final : Command {
                                        "{} nm only (compile with --spectral)",
                                        v[4], compiled.wavelength_nm));
       const double sensor[2] = {v[0], v[1]}, uv[2] = {v[2], v[3]};
+      if (light) {
+        if (object_distance == 0 && !(v[0] * v[0] + v[1] * v[1] < 1))
+          throw Error(where, fmt::format("direction dx = {}, dy = {} is not a direction (dx^2 + dy^2 must be < 1)",
+                                         v[0], v[1]));
+        const LightSample l = exact ? reference->trace_light(sensor, object_distance, uv, v[4], scale)
+                                    : poly->trace_light(sensor, object_distance, uv, v[4], scale);
+        if (l.valid)
+          out << fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},1,{},{}\n", l.ray[0], l.ray[1],
+                             l.ray[2], l.ray[3], l.sensor[0], l.sensor[1], l.weight, l.iterations,
+                             describe(l.status, l.surface));
+        else
+          out << fmt::format("nan,nan,nan,nan,nan,nan,0,0,{},{}\n", l.iterations, describe(l.status, l.surface));
+        continue;
+      }
       const ApertureSample s =
           exact ? reference->sample(sensor, uv, v[4], scale) : poly->sample(sensor, uv, v[4], scale);
       if (s.valid)

@@ -503,6 +503,77 @@ ApertureSample ExactApertureSampler::sample(const double sensor[2], const double
   return s;
 }
 
+LightSample ExactApertureSampler::trace_light(const double object[2], double object_distance_mm,
+                                              const double stop_uv[2], double lambda_nm, double stop_scale) const {
+  const double origin[2] = {0, 0};
+  check_sample_inputs(origin, stop_uv, lambda_nm, stop_scale);
+  if (!std::isfinite(object[0]) || !std::isfinite(object[1]) || !(object_distance_mm >= 0))
+    throw Error("trace_light", fmt::format("object ({}, {}) at {} mm is not a finite point or direction", object[0],
+                                           object[1], object_distance_mm));
+  const bool at_infinity = object_distance_mm == 0;
+  if (at_infinity && !(object[0] * object[0] + object[1] * object[1] < 1))
+    throw Error("trace_light", fmt::format("direction ({}, {}) has dx^2 + dy^2 >= 1", object[0], object[1]));
+  LightSample s;
+  Lens traced = forward_;
+  traced.wavelength_nm = lambda_nm;
+  std::size_t stop_surface = 0;
+  for (std::size_t i = 0; i < traced.surfaces.size(); ++i)
+    if (traced.surfaces[i].stop) stop_surface = i;
+  const double r = traced.surfaces[stop_surface].semi_diameter * stop_scale;
+  traced.surfaces[stop_surface].semi_diameter = r;
+  const StopTracer stop(traced);
+  // The ray through (x, y) on the first vertex plane: from the object point, or of the beam.
+  auto make = [&](double x, double y) {
+    RayIn ray;
+    ray.x = x, ray.y = y, ray.lambda_nm = lambda_nm;
+    if (at_infinity) {
+      ray.dx = object[0], ray.dy = object[1];
+    } else {
+      const double rx = x - object[0], ry = y - object[1], n = std::hypot(rx, ry, object_distance_mm);
+      ray.dx = rx / n, ray.dy = ry / n;
+    }
+    return ray;
+  };
+  double x = 0, y = 0;
+  if (!aim(stop, make, 0, 0, x, y) || !aim_from_centre(stop, make, stop_uv[0] * r, stop_uv[1] * r, x, y, 4)) {
+    const RayIn ray = make(x, y);
+    s.ray = {ray.x, ray.y, ray.dx, ray.dy};
+    return s;
+  }
+  const RayIn ray = make(x, y);
+  s.ray = {ray.x, ray.y, ray.dx, ray.dy};
+  const TraceResult out = trace_exact(traced, ray, forward_options_);
+  if (!out.valid()) {
+    s.surface = out.surface;
+    s.status = out.reason == BlockReason::total_internal_reflection ? SampleStatus::total_internal_reflection
+               : out.reason == BlockReason::rim || out.reason == BlockReason::stop ? SampleStatus::rim
+                                                                                   : SampleStatus::miss;
+    return s;
+  }
+  s.sensor = {out.x, out.y};
+  // Area on the first vertex plane per (u, v), r^2 / |det d(stop)/d(x, y)| (central
+  // differences), times the beam's cosine or the solid angle density at the object, as the
+  // polynomial trace_light (docs/sampling.md).
+  const double h = 1e-5;
+  const auto px = stop(make(x + h, y)), mx = stop(make(x - h, y));
+  const auto py = stop(make(x, y + h)), my = stop(make(x, y - h));
+  const double a = (px[0] - mx[0]) / (2 * h), b = (py[0] - my[0]) / (2 * h);
+  const double c = (px[1] - mx[1]) / (2 * h), d = (py[1] - my[1]) / (2 * h);
+  const double area = r * r / std::abs(a * d - b * c);
+  double density;
+  if (at_infinity) {
+    density = std::sqrt(1 - ray.dx * ray.dx - ray.dy * ray.dy);
+  } else {
+    const double n = std::hypot(x - object[0], y - object[1], object_distance_mm);
+    density = object_distance_mm / (n * n * n);
+  }
+  s.weight = M_PI * out.transmittance * area * density;
+  s.valid = std::isfinite(s.weight);
+  s.status = s.valid ? SampleStatus::converged : SampleStatus::no_convergence;
+  if (!s.valid) s.weight = 0;
+  return s;
+}
+
 double ExactApertureSampler::brute_force_irradiance(const double sensor[2], double lambda_nm, double stop_scale,
                                                     int n) const {
   Lens traced = from_sensor_;

@@ -140,6 +140,12 @@ class ExactApertureSampler {
   /// each traced exactly through the lens (rims, stop scaled): the sum of T
   /// times the grid cell (docs/sampling.md).
   double brute_force_irradiance(const double sensor[2], double lambda_nm, double stop_scale, int n) const;
+  /// Light tracing with the exact tracer (the reference of ApertureSampler::trace_light, the same
+  /// arguments): the point on the first vertex plane whose ray from the object crosses the stop
+  /// point, by ray_aiming's Newton walked out from the chief ray, traced to the sensor; the
+  /// area per (u, v) by central differences. Any lens (a reverse compile is traced forward).
+  LightSample trace_light(const double object[2], double object_distance_mm, const double stop_uv[2], double lambda_nm,
+                          double stop_scale = 1) const;
 
  private:
   Lens from_sensor_;  ///< the lens seen from the sensor: input plane = the

@@ -649,6 +649,16 @@ std::vector<BadInput> bad_inputs() {
        "render lens.json --exact --device pthread -o out/a.png",
        1,
        error_line("--device: --exact runs on the CPU")},
+      {"sample --from-object: not a distance",
+       {{"lens.json", singlet()}, {"pts.csv", "x,y,u,v\n0,0,0,0\n"}},
+       sample + " --from-object far",
+       1,
+       error_line("--from-object: 'far' is not a distance in mm > 0 or 'infinity'")},
+      {"sample --from-object infinity: not a direction",
+       {{"lens.json", singlet()}, {"pts.csv", "x,y,u,v\n0,0,0,0\n0.8,0.8,0,0\n"}},
+       sample + " --from-object infinity",
+       1,
+       error_line("pts.csv:3: direction dx = 0.8, dy = 0.8 is not a direction (dx^2 + dy^2 must be < 1)")},
       {"render --compare: not a PFM",
        {{"a.pfm", "P6\n1 1\n255\nabc"}},
        "render --compare a.pfm a.pfm",
@@ -1122,6 +1132,45 @@ TEST_CASE("sample: the rays found land on the sensor points through the exact le
   CHECK(p[3][5] == "0");
   CHECK(p[3][4] == "0");
   CHECK(p[3][7] != "converged");
+}
+
+TEST_CASE("sample --from-object: light tracing lands where the exact light tracing does", "[cli]") {
+  TempDir dir;
+  dir.write("lens.json", singlet());
+  dir.write("pts.csv", "x,y,u,v\n0,0,0,0\n0.05,-0.02,0.5,0.5\n0.1,0,-0.9,0.1\n");
+  for (const char* distance : {"infinity", "2000"}) {
+    INFO("--from-object " << distance);
+    const Run poly = polyopt(dir, std::string("sample lens.json pts.csv --degree 9 --from-object ") + distance);
+    const Run exact = polyopt(dir, std::string("sample lens.json pts.csv --exact --from-object ") + distance);
+    REQUIRE(poly.status == 0);
+    REQUIRE(exact.status == 0);
+    auto rows = [](const std::string& text) {
+      std::istringstream in(text);
+      std::string line;
+      std::getline(in, line);
+      REQUIRE(line == "x,y,dx,dy,sensor_x,sensor_y,weight,valid,iterations,reason");
+      std::vector<std::vector<std::string>> out;
+      while (std::getline(in, line)) {
+        std::vector<std::string> f;
+        std::stringstream ss(line);
+        for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+        REQUIRE(f.size() == 10);
+        out.push_back(f);
+      }
+      return out;
+    };
+    const auto p = rows(poly.out), e = rows(exact.out);
+    REQUIRE(p.size() == 3);
+    REQUIRE(e.size() == 3);
+    for (int i = 0; i < 3; ++i) {
+      INFO("row " << i);
+      REQUIRE(p[i][7] == "1");
+      REQUIRE(e[i][7] == "1");
+      // The ray, the landing point (mm) and the weight: the polynomials' error at degree 9.
+      for (int k = 0; k < 7; ++k)
+        CHECK(std::abs(std::stod(p[i][k]) - std::stod(e[i][k])) < 1e-3 * (1 + std::abs(std::stod(e[i][k]))));
+    }
+  }
 }
 
 TEST_CASE("render: the device, the CPU reference and a scene file", "[cli]") {

@@ -268,6 +268,84 @@ TEST_CASE(
   CHECK_THROWS_WITH(ApertureSampler(reverse).trace_light(object, 0, uv, 550), Catch::Contains("forward lens"));
 }
 
+TEST_CASE(
+    "light tracing through the polynomials agrees with the exact light tracing, and both carry the "
+    "brute-force flux",
+    "[sampling]") {
+  const Lens lens = lens_file("double_gauss_50mm.json");
+  CompileOptions o;
+  o.degree = 7;
+  const CompiledLens c = compile_lens(lens, o);
+  const ApertureSampler poly(c);
+  const ExactApertureSampler exact(lens, c);
+  struct Case {
+    double distance;  // 0: a direction at infinity
+    double object[2];
+    double scale;
+  };
+  TraceOptions to;
+  to.image_distance_mm = c.image_distance_mm;
+  // Half the side of the brute force's grid on the first vertex plane: an oblique ray meets the
+  // curved first surface inside its rim from beyond it on the vertex plane.
+  const double box = 1.5 * lens.surfaces[0].semi_diameter;
+  for (const Case& k :
+       {Case{0, {0, 0}, 1}, Case{0, {0.2, -0.12}, 1}, Case{0, {0.2, -0.12}, 0.5}, Case{3000, {-600, 400}, 1}}) {
+    const auto uvs = stop_points(64);
+    double sum_poly = 0, sum_exact = 0, worst_landing = 0, worst_ray = 0;
+    int both = 0, only_one = 0;
+    for (const auto& uv : uvs) {
+      const LightSample p = poly.trace_light(k.object, k.distance, uv.data(), c.wavelength_nm, k.scale);
+      const LightSample e = exact.trace_light(k.object, k.distance, uv.data(), c.wavelength_nm, k.scale);
+      sum_poly += p.weight;
+      sum_exact += e.weight;
+      if (p.valid != e.valid) ++only_one;
+      if (!p.valid || !e.valid) continue;
+      ++both;
+      worst_landing = std::max(worst_landing, std::hypot(p.sensor[0] - e.sensor[0], p.sensor[1] - e.sensor[1]));
+      for (int i = 0; i < 4; ++i) worst_ray = std::max(worst_ray, std::abs(p.ray[i] - e.ray[i]));
+      // The exact ray, traced by the exact tracer, lands where the exact light tracing says.
+      const TraceResult t = trace_exact(lens, RayIn{e.ray[0], e.ray[1], e.ray[2], e.ray[3], c.wavelength_nm}, to);
+      REQUIRE(t.valid());
+      CHECK(std::hypot(t.x - e.sensor[0], t.y - e.sensor[1]) < 1e-9);
+    }
+    // Brute force: rays through a fine grid over the first vertex plane, each traced exactly (every
+    // rim, the stop scaled), the sum of T times the solid angle (point) or the projected area
+    // (direction) of its cell: the flux that the mean weight over uniform stop points estimates.
+    Lens stopped = lens;
+    for (Surface& s : stopped.surfaces)
+      if (s.stop) s.semi_diameter *= k.scale;
+    const int n = 600;
+    const double cell = 2 * box / n;
+    double brute = 0;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        const double x = -box + (i + 0.5) * cell, y = -box + (j + 0.5) * cell;
+        RayIn ray{x, y, k.object[0], k.object[1], c.wavelength_nm};
+        double density = std::sqrt(1 - ray.dx * ray.dx - ray.dy * ray.dy);
+        if (k.distance > 0) {
+          const double rx = x - k.object[0], ry = y - k.object[1], r = std::hypot(rx, ry, k.distance);
+          ray.dx = rx / r, ray.dy = ry / r;
+          density = k.distance / (r * r * r);
+        }
+        const TraceResult t = trace_exact(stopped, ray, to);
+        if (t.valid()) brute += t.transmittance * density * cell * cell;
+      }
+    const double e_poly = sum_poly / uvs.size(), e_exact = sum_exact / uvs.size();
+    INFO("object (" << k.object[0] << ", " << k.object[1] << ") at " << k.distance << " mm, stop scale " << k.scale
+                    << ": flux poly " << e_poly << ", exact " << e_exact << ", brute force " << brute << "; " << both
+                    << " valid in both, " << only_one << " in one; worst landing difference " << worst_landing
+                    << " mm, ray " << worst_ray);
+    REQUIRE(brute > 0);
+    CHECK(both > 0.5 * uvs.size());
+    CHECK(only_one <= 0.01 * uvs.size());
+    CHECK(worst_landing < 0.02);  // the polynomials' own error at degree 7 (README: up to 13 um)
+    CHECK(std::abs(e_exact / brute - 1) < 0.01);
+    CHECK(std::abs(e_poly / brute - 1) < 0.01);
+  }
+  const double direction[2] = {0.8, 0.7}, uv[2] = {0, 0};
+  CHECK_THROWS_WITH(exact.trace_light(direction, 0, uv, 550), Catch::Contains("dx^2 + dy^2 >= 1"));
+}
+
 TEST_CASE("bad sample inputs are clear errors, a lens without a stop too", "[sampling]") {
   const CompiledLens c = compile_lens(lens_file("double_gauss_50mm.json"));
   const ApertureSampler poly(c);
