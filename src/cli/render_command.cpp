@@ -36,7 +36,7 @@ struct RenderCommand final : Command {
     app->add_option("LENS", input, "LENS.json");
     app->add_option("--scene", scene,
                     "chart (resolution and distortion chart at the focus), "
-                    "bokeh (disc lights) or SCENE.json (textured planes and disc lights; docs/scenes.md)");
+                    "bokeh (disc lights) or SCENE.json (textured planes, disc and point lights; docs/scenes.md)");
     app->add_option("-o,--output", out_png, "The picture, PNG (sRGB)");
     app->add_option("--raw", out_pfm, "The picture as linear floats, PFM");
     app->add_option("--width", options.width, "Pixels across (default 360)");

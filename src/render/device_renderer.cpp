@@ -35,6 +35,7 @@ void pack_scene(const Scene& scene, std::vector<Real>& primitives, std::vector<R
                                       texels.size() / 3));
   if (texels.empty()) texels.push_back(0);  // a buffer is never empty
   for (const ScenePrimitive& p : scene.primitives) {
+    if (p.shape == ScenePrimitive::Shape::point) continue;  // light-traced on the host
     Real r[kPrimitiveReals] = {};
     r[0] = p.shape == ScenePrimitive::Shape::disc ? 1 : 0;
     const bool far = !std::isfinite(p.distance_mm);
@@ -94,6 +95,8 @@ Image render_device(OpenCLContext& device, const Lens& lens, const CompiledLens&
     using Real = decltype(zero);
     std::vector<Real> primitives, texels;
     pack_scene(plan.scene, primitives, texels);
+    std::size_t n_packed = 0;
+    for (const ScenePrimitive& p : plan.scene.primitives) n_packed += p.shape != ScenePrimitive::Shape::point;
     DeviceBuffer primitive_buffer = device.upload(primitives), texel_buffer = device.upload(texels);
     // Blocks of about 2^18 samples: each launch stays far from the device timeout, and the
     // progress line moves.
@@ -105,14 +108,13 @@ Image render_device(OpenCLContext& device, const Lens& lens, const CompiledLens&
     DeviceBuffer counts = device.create_buffer(2 * block * sizeof(cl_int), CL_MEM_WRITE_ONLY);
     for (std::size_t first = 0; first < n_pixels; first += block) {
       const std::size_t n = std::min(block, n_pixels - first);
-      kernel.set_args(primitive_buffer, static_cast<cl_int>(plan.scene.primitives.size()), texel_buffer, rgb, counts,
-                      static_cast<cl_int>(first), static_cast<cl_int>(n), static_cast<cl_int>(plan.width),
-                      static_cast<cl_int>(plan.height), static_cast<cl_int>(o.spp),
-                      static_cast<Real>(plan.sensor_width_mm), static_cast<Real>(plan.sensor_height_mm),
-                      static_cast<Real>(o.stop_scale), static_cast<cl_ulong>(o.seed),
-                      static_cast<cl_int>(plan.channels), static_cast<Real>(plan.lambda_nm[0]),
-                      static_cast<Real>(plan.lambda_nm[1]), static_cast<Real>(plan.lambda_nm[2]),
-                      static_cast<cl_int>(compiled.reverse ? 1 : 0));
+      kernel.set_args(
+          primitive_buffer, static_cast<cl_int>(n_packed), texel_buffer, rgb, counts, static_cast<cl_int>(first),
+          static_cast<cl_int>(n), static_cast<cl_int>(plan.width), static_cast<cl_int>(plan.height),
+          static_cast<cl_int>(o.spp), static_cast<Real>(plan.sensor_width_mm), static_cast<Real>(plan.sensor_height_mm),
+          static_cast<Real>(o.stop_scale), static_cast<cl_ulong>(o.seed), static_cast<cl_int>(plan.channels),
+          static_cast<Real>(plan.lambda_nm[0]), static_cast<Real>(plan.lambda_nm[1]),
+          static_cast<Real>(plan.lambda_nm[2]), static_cast<cl_int>(compiled.reverse ? 1 : 0));
       kernel_ms += device.run(kernel, (n + group - 1) / group * group, group);
       const std::vector<Real> sums = device.read<Real>(rgb, 3 * n);
       const std::vector<cl_int> c = device.read<cl_int>(counts, 2 * n);
@@ -129,6 +131,7 @@ Image render_device(OpenCLContext& device, const Lens& lens, const CompiledLens&
     run(double(0));
   else
     run(float(0));
+  add_point_lights(image, plan, lens, compiled, o);
   if (stats) {
     stats->samples = n_pixels * o.spp * plan.channels;
     stats->valid = valid;

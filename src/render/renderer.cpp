@@ -44,6 +44,52 @@ RenderPlan plan_render(const Lens& lens, const CompiledLens& compiled, const Ren
   return plan;
 }
 
+void add_point_lights(Image& image, const RenderPlan& plan, const Lens& lens, const CompiledLens& compiled,
+                      const RenderOptions& o) {
+  std::vector<const ScenePrimitive*> lights;
+  for (const ScenePrimitive& p : plan.scene.primitives)
+    if (p.shape == ScenePrimitive::Shape::point) lights.push_back(&p);
+  if (lights.empty()) return;
+  if (compiled.reverse && !o.exact)
+    throw Error("--scene",
+                "point lights are light-traced from the object side: they need a forward compile "
+                "(without --reverse), or --exact");
+  std::unique_ptr<ApertureSampler> poly;
+  std::unique_ptr<ExactApertureSampler> exact;
+  if (o.exact)
+    exact = std::make_unique<ExactApertureSampler>(lens, compiled);
+  else
+    poly = std::make_unique<ApertureSampler>(compiled);
+  const int n = 256 * o.spp;
+  const double pixel_area = plan.sensor_width_mm / plan.width * plan.sensor_height_mm / plan.height;
+  for (std::size_t k = 0; k < lights.size(); ++k) {
+    const ScenePrimitive& light = *lights[k];
+    // Its own stream: the "pixel" index past every pixel of the picture.
+    const std::uint64_t stream = (std::uint64_t{1} << 48) + k;
+    for (int c = 0; c < plan.channels; ++c)
+      for (int s = 0; s < n; ++s) {
+        const double r = std::sqrt(sample_uniform(o.seed, stream, s * plan.channels + c, 2));
+        const double phi = 2 * M_PI * sample_uniform(o.seed, stream, s * plan.channels + c, 3);
+        const double uv[2] = {r * std::cos(phi), r * std::sin(phi)};
+        const double at[2] = {light.centre[0], light.centre[1]};
+        const LightSample l = exact ? exact->trace_light(at, light.distance_mm, uv, plan.lambda_nm[c], o.stop_scale)
+                                    : poly->trace_light(at, light.distance_mm, uv, plan.lambda_nm[c], o.stop_scale);
+        if (!l.valid || !(l.weight > 0)) continue;
+        // Hidden by a plane or disc between the light and the lens.
+        const ScenePrimitive* hit = plan.scene.first_hit(l.ray[0], l.ray[1], l.ray[2], l.ray[3]);
+        if (hit && hit->distance_mm < light.distance_mm) continue;
+        // The pixel it lands in: pixel_sample's mapping inverted (the picture is upright).
+        const double px = (0.5 - l.sensor[0] / plan.sensor_width_mm) * plan.width;
+        const double py = (0.5 + l.sensor[1] / plan.sensor_height_mm) * plan.height;
+        if (!(px >= 0 && px < plan.width && py >= 0 && py < plan.height)) continue;
+        float* pixel = image.at(static_cast<int>(px), static_cast<int>(py));
+        const double e = l.weight / n / pixel_area * plan.norm;
+        for (int ch = 0; ch < 3; ++ch)
+          if (plan.channels == 1 || ch == c) pixel[ch] += static_cast<float>(e * light.rgb[ch]);
+      }
+  }
+}
+
 Image render(const Lens& lens, const CompiledLens& compiled, const RenderOptions& o, RenderStats* stats,
              const std::function<void(double)>& progress) {
   const RenderPlan plan = plan_render(lens, compiled, o);
@@ -125,6 +171,7 @@ Image render(const Lens& lens, const CompiledLens& compiled, const RenderOptions
   for (int t = 1; t < threads; ++t) pool.emplace_back(work);
   work();
   for (std::thread& t : pool) t.join();
+  add_point_lights(image, plan, lens, compiled, o);
   if (stats) {
     stats->samples = samples;
     stats->valid = valid;

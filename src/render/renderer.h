@@ -48,6 +48,15 @@ struct RenderPlan {
 };
 RenderPlan plan_render(const Lens& lens, const CompiledLens& compiled, const RenderOptions& options);
 
+/// Adds the scene's point lights to `image` (a render of `plan`): a camera ray never hits a
+/// point, so each is light-traced on the host: stop points drawn uniformly (the same
+/// counter-based generator, its own stream), trace_light from the light through each (the exact
+/// one with options.exact) to the sensor, flux weight x intensity / samples / pixel area added to
+/// the pixel it lands in, times plan.norm; rays that a nearer plane or disc blocks add nothing.
+/// 256 x spp stop points per light and wavelength. A reverse compile without --exact is an Error.
+void add_point_lights(Image& image, const RenderPlan& plan, const Lens& lens, const CompiledLens& compiled,
+                      const RenderOptions& options);
+
 /// Renders `scene` through `compiled` (made from `lens`). A spectral system (5
 /// variables) is sampled at 610, 550 and 465 nm for R, G and B (chromatic
 /// aberration); a 4-variable one at its lambda0 for all three. Pixel values are

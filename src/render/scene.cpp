@@ -39,35 +39,47 @@ std::array<double, 3> chart_pattern(double cx, double cy) {
   return {white, white, white};
 }
 
-std::array<double, 3> Scene::radiance(double x, double y, double dx, double dy) const {
+namespace {
+/// Where the ray meets primitive p's plane, relative to its centre (or at infinity the slopes
+/// toward the source, the limit of the point hit over the distance).
+std::array<double, 2> on_plane(const ScenePrimitive& p, double x, double y, double tx, double ty) {
+  const bool far = !std::isfinite(p.distance_mm);
+  return {(far ? -tx : x - p.distance_mm * tx) - p.centre[0], (far ? -ty : y - p.distance_mm * ty) - p.centre[1]};
+}
+bool hits(const ScenePrimitive& p, const std::array<double, 2>& q) {
+  if (p.shape == ScenePrimitive::Shape::point) return false;  // a camera ray never hits a point
+  if (p.shape == ScenePrimitive::Shape::disc) return q[0] * q[0] + q[1] * q[1] < p.half_size[0] * p.half_size[0];
+  return !p.bounded || (std::abs(q[0] / p.half_size[0]) <= 1 && std::abs(q[1] / p.half_size[1]) <= 1);
+}
+}  // namespace
+
+const ScenePrimitive* Scene::first_hit(double x, double y, double dx, double dy) const {
   const double dz = std::sqrt(std::max(1e-12, 1 - dx * dx - dy * dy));
-  const double tx = dx / dz, ty = dy / dz;  // slopes
-  for (const ScenePrimitive& p : primitives) {
-    // Followed back to the plane (z = -distance), or at infinity the slopes toward the source,
-    // the limit of the point hit over the distance.
-    const bool far = !std::isfinite(p.distance_mm);
-    const double qx = (far ? -tx : x - p.distance_mm * tx) - p.centre[0];
-    const double qy = (far ? -ty : y - p.distance_mm * ty) - p.centre[1];
-    if (p.shape == ScenePrimitive::Shape::disc) {
-      if (qx * qx + qy * qy < p.half_size[0] * p.half_size[0]) return p.rgb;
-      continue;
-    }
-    const double sx = qx / p.half_size[0], sy = qy / p.half_size[1];
-    if (p.bounded && !(std::abs(sx) <= 1 && std::abs(sy) <= 1)) continue;
-    std::array<double, 3> f{1, 1, 1};
-    if (p.pattern == Pattern::chart) {
-      f = chart_pattern(sx, sy);
-    } else if (p.pattern == Pattern::texture) {
-      // Nearest texel; s = (-1, +1) is the top left corner.
-      const Texture& t = textures[static_cast<std::size_t>(p.texture)];
-      const int col = std::clamp(static_cast<int>(std::floor(0.5 * (sx + 1) * t.width)), 0, t.width - 1);
-      const int row = std::clamp(static_cast<int>(std::floor(0.5 * (1 - sy) * t.height)), 0, t.height - 1);
-      const float* texel = &t.rgb[3 * (static_cast<std::size_t>(row) * t.width + col)];
-      f = {texel[0], texel[1], texel[2]};
-    }
-    return {f[0] * p.rgb[0], f[1] * p.rgb[1], f[2] * p.rgb[2]};
+  for (const ScenePrimitive& p : primitives)
+    if (hits(p, on_plane(p, x, y, dx / dz, dy / dz))) return &p;
+  return nullptr;
+}
+
+std::array<double, 3> Scene::radiance(double x, double y, double dx, double dy) const {
+  const ScenePrimitive* hit = first_hit(x, y, dx, dy);
+  if (!hit) return {0, 0, 0};
+  const ScenePrimitive& p = *hit;
+  if (p.shape == ScenePrimitive::Shape::disc) return p.rgb;
+  const double dz = std::sqrt(std::max(1e-12, 1 - dx * dx - dy * dy));
+  const auto q = on_plane(p, x, y, dx / dz, dy / dz);
+  const double sx = q[0] / p.half_size[0], sy = q[1] / p.half_size[1];
+  std::array<double, 3> f{1, 1, 1};
+  if (p.pattern == Pattern::chart) {
+    f = chart_pattern(sx, sy);
+  } else if (p.pattern == Pattern::texture) {
+    // Nearest texel; s = (-1, +1) is the top left corner.
+    const Texture& t = textures[static_cast<std::size_t>(p.texture)];
+    const int col = std::clamp(static_cast<int>(std::floor(0.5 * (sx + 1) * t.width)), 0, t.width - 1);
+    const int row = std::clamp(static_cast<int>(std::floor(0.5 * (1 - sy) * t.height)), 0, t.height - 1);
+    const float* texel = &t.rgb[3 * (static_cast<std::size_t>(row) * t.width + col)];
+    f = {texel[0], texel[1], texel[2]};
   }
-  return {0, 0, 0};
+  return {f[0] * p.rgb[0], f[1] * p.rgb[1], f[2] * p.rgb[2]};
 }
 
 void sort_near_to_far(Scene& scene) {

@@ -26,7 +26,10 @@ enum class Pattern : int { constant = 0, chart = 1, texture = 2 };
 /// (distance_mm = INFINITY; positions are then the slopes toward the source, -dx/dz and -dy/dz of
 /// the ray travelling into the lens: the limit of position / distance).
 struct ScenePrimitive {
-  enum class Shape : int { rectangle = 0, disc = 1 };
+  /// point: a point light at `centre` (finite distance), `rgb` its intensity (radiance times
+  /// area, per steradian); camera rays never hit it, the renderers light-trace it
+  /// (render/renderer.h).
+  enum class Shape : int { rectangle = 0, disc = 1, point = 2 };
   Shape shape = Shape::rectangle;
   double distance_mm = INFINITY;
   std::array<double, 2> centre{0, 0};  ///< mm on the plane (or slopes)
@@ -51,6 +54,8 @@ struct Scene {
   /// Linear RGB radiance along the ray (x, y, dx, dy) on the first vertex plane, travelling into
   /// the lens (+z): what it sees when followed back toward the object (black when nothing).
   std::array<double, 3> radiance(double x, double y, double dx, double dy) const;
+  /// The primitive that ray meets first (points excepted), or null.
+  const ScenePrimitive* first_hit(double x, double y, double dx, double dy) const;
 };
 
 /// The chart's reflectance at chart coordinates (cx, cy), +-1 = the half field along x.

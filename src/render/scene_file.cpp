@@ -93,7 +93,7 @@ class Fields {
       fail(at(key), "must be a number or an array [r, g, b], got " + describe(v));
     }
     for (double c : out)
-      if (!(c >= 0)) fail(at(key), fmt::format("must be >= 0 (linear radiance), got {}", c));
+      if (!(c >= 0)) fail(at(key), fmt::format("must be >= 0 (linear), got {}", c));
     return out;
   }
   std::string text(const std::string& key) const {
@@ -169,15 +169,26 @@ Scene parse_scene_file(const std::string& text, const std::string& where, const 
   }
   for (std::size_t i = 0; i < list("lights").size(); ++i) {
     const std::string pointer = "/lights/" + std::to_string(i);
-    const Fields f(list("lights")[i], where, pointer, {"distance_mm", "centre_mm", "radius_mm", "radiance"});
+    const Fields f(list("lights")[i], where, pointer,
+                   {"distance_mm", "centre_mm", "radius_mm", "radiance", "intensity"});
     ScenePrimitive p;
-    p.shape = ScenePrimitive::Shape::disc;
     p.distance_mm = f.positive("distance_mm");
     p.centre = f.has("centre_mm") ? f.pair("centre_mm", false) : std::array<double, 2>{0, 0};
-    const double radius = f.positive("radius_mm");
-    p.half_size = {radius, radius};
-    if (!f.has("radiance")) f.fail(pointer, "missing required key 'radiance'");
-    p.rgb = f.radiance("radiance", 1);
+    // A disc has a radius and a radiance, a point an intensity.
+    if (f.has("intensity")) {
+      if (f.has("radius_mm") || f.has("radiance"))
+        f.fail(pointer, "a point light has an 'intensity' only; a disc light a 'radius_mm' and a 'radiance'");
+      p.shape = ScenePrimitive::Shape::point;
+      p.rgb = f.radiance("intensity", 1);
+    } else {
+      if (!f.has("radius_mm") && !f.has("radiance"))
+        f.fail(pointer, "a light needs a 'radius_mm' and a 'radiance' (a disc) or an 'intensity' (a point)");
+      p.shape = ScenePrimitive::Shape::disc;
+      const double radius = f.positive("radius_mm");
+      p.half_size = {radius, radius};
+      if (!f.has("radiance")) f.fail(pointer, "missing required key 'radiance'");
+      p.rgb = f.radiance("radiance", 1);
+    }
     scene.primitives.push_back(p);
   }
   if (scene.primitives.empty()) top.fail("/", "the scene has no planes and no lights");

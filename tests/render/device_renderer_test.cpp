@@ -112,3 +112,63 @@ TEST_CASE("render on the device: a spectral lens, blocks of pixels, and what it 
   o.exact = true;
   CHECK_THROWS_WITH(render_device(device(), lens, c, o), Catch::Contains("--exact") && Catch::Contains("CPU"));
 }
+
+TEST_CASE("render: a point light (light-traced) carries the flux of a disc light (camera-traced)", "[pocl][render]") {
+  const Lens lens = lens_file("cooke_triplet.json");
+  const CompiledLens c = compile_lens(lens);
+  // A disc of radiance L and radius r, and a point of intensity L pi r^2 at its centre, 5 m
+  // away: the same flux into the lens up to the falloff across the disc's +-2.3 degrees (well
+  // under 1 %), the camera-traced disc within its sampling noise (~1.5 %: some 5000 samples hit
+  // its image). The disc's image lies inside the picture (half field 0.18 x 0.12).
+  const double distance = 5000, radius = 200, radiance = 2;
+  Scene disc, point;
+  ScenePrimitive d;
+  d.shape = ScenePrimitive::Shape::disc;
+  d.distance_mm = distance;
+  d.centre = {150, -100};
+  d.half_size = {radius, radius};
+  d.rgb = {radiance, radiance, radiance};
+  disc.primitives = {d};
+  ScenePrimitive p = d;
+  p.shape = ScenePrimitive::Shape::point;
+  p.rgb = {radiance * M_PI * radius * radius, radiance * M_PI * radius * radius, radiance * M_PI * radius * radius};
+  point.primitives = {p};
+  RenderOptions o;
+  o.width = 24;
+  o.spp = 256;
+  o.scene_file = &disc;
+  const Image a = render_device(device(), lens, c, o);
+  o.scene_file = &point;
+  const Image b = render_device(device(), lens, c, o);
+  o.spp = 4;
+  const Image b_cpu = render(lens, c, o);
+  double flux_a = 0, flux_b = 0, xa = 0, ya = 0, xb = 0, yb = 0;
+  for (int y = 0; y < a.height; ++y)
+    for (int x = 0; x < a.width; ++x) {
+      flux_a += a.at(x, y)[1], flux_b += b.at(x, y)[1];
+      xa += x * a.at(x, y)[1], ya += y * a.at(x, y)[1];
+      xb += x * b.at(x, y)[1], yb += y * b.at(x, y)[1];
+    }
+  INFO("flux disc " << flux_a << ", point " << flux_b << "; centroid disc (" << xa / flux_a << ", " << ya / flux_a
+                    << "), point (" << xb / flux_b << ", " << yb / flux_b << ")");
+  REQUIRE(flux_a > 0);
+  CHECK(std::abs(flux_b / flux_a - 1) < 0.05);
+  CHECK(std::hypot(xa / flux_a - xb / flux_b, ya / flux_a - yb / flux_b) < 0.5);  // pixels
+  // Upright: the light is right of the axis and below it (+x right, -y down).
+  CHECK(xb / flux_b > 0.5 * b.width);
+  CHECK(yb / flux_b > 0.5 * b.height);
+  // The CPU render at fewer samples splats fewer light samples, but the same flux.
+  double flux_cpu = 0;
+  for (float v : b_cpu.rgb) flux_cpu += v;
+  CHECK(std::abs(flux_cpu / 3 / flux_b - 1) < 0.05);
+  // A plane in front hides it.
+  ScenePrimitive wall;
+  wall.distance_mm = 1000;
+  wall.half_size = {5000, 5000};
+  wall.rgb = {0, 0, 0};
+  point.primitives = {wall, p};
+  const Image hidden = render_device(device(), lens, c, o);
+  double flux_hidden = 0;
+  for (float v : hidden.rgb) flux_hidden += v;
+  CHECK(flux_hidden == 0);
+}

@@ -87,7 +87,16 @@ TEST_CASE("scene file: bad scenes name the file, the field and the value", "[ren
   CHECK(error_of(R"({"lights": [{"distance_mm": -5, "radius_mm": 1, "radiance": 1}]})") ==
         "s.json: /lights/0/distance_mm: must be > 0, got -5 mm");
   CHECK(error_of(R"({"lights": [{"distance_mm": 5, "radius_mm": 1, "radiance": [1, -1, 0]}]})") ==
-        "s.json: /lights/0/radiance: must be >= 0 (linear radiance), got -1");
+        "s.json: /lights/0/radiance: must be >= 0 (linear), got -1");
+  CHECK(error_of(R"({"lights": [{"distance_mm": 5, "radius_mm": 1, "intensity": 3}]})") ==
+        "s.json: /lights/0: a point light has an 'intensity' only; a disc light a 'radius_mm' and a 'radiance'");
+  CHECK(error_of(R"({"lights": [{"distance_mm": 5}]})") ==
+        "s.json: /lights/0: a light needs a 'radius_mm' and a 'radiance' (a disc) or an 'intensity' (a point)");
+  const Scene with_point =
+      d.parse(R"({"lights": [{"distance_mm": 900, "centre_mm": [1, 2], "intensity": [5, 4, 3]}]})");
+  REQUIRE(with_point.primitives.size() == 1);
+  CHECK(with_point.primitives[0].shape == ScenePrimitive::Shape::point);
+  CHECK(with_point.primitives[0].rgb == std::array<double, 3>{5, 4, 3});
   CHECK(error_of(R"({"lights": [{"distance_mm": 5, "radius_mm": 1}]})") ==
         "s.json: /lights/0: missing required key 'radiance'");
   CHECK(error_of(R"({"planes": [{"distance_mm": 10, "size_mm": [1, 1]}]})") ==
