@@ -83,7 +83,8 @@ struct RenderCommand final : Command {
     const CompiledLens compiled = compile_lens(lens, flags.options());
     options.stop_scale = std::isnan(fstop) ? 1.0 : stop_scale_for_fstop(compiled, fstop, "--fstop");
     const bool on_cpu = options.exact || cpu;
-    if (on_cpu && !device.empty()) throw Error("--device", options.exact ? "--exact runs on the CPU" : "with --cpu");
+    if (on_cpu && !device.empty())
+      throw Error("--device", options.exact ? "--exact runs on the CPU" : "--cpu renders on the CPU");
     if (on_cpu && options.double_precision) throw Error("--double", "is for the device kernel (the CPU is double)");
     const bool tty = isatty(fileno(stderr));
     const auto start = std::chrono::steady_clock::now();
