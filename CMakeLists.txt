@@ -17,7 +17,7 @@ find_package(PNG REQUIRED)
 # Warnings for everything we compile, as an INTERFACE target.
 add_library(polyopt_warnings INTERFACE)
 target_compile_options(polyopt_warnings INTERFACE
-  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter>)
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wdouble-promotion>)
 
 # Data files (the glass catalogue, the OpenCL kernels) are compiled into the library so the
 # binary needs no files beside it. polyopt_embed(<out var> <file> <function name>) generates a

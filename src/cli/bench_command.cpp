@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "base/error.h"
+#include "base/numbers.h"
 #include "base/parallel.h"
 #include "cli/command.h"
 #include "cli/common.h"
@@ -29,7 +30,7 @@ namespace {
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
-  return v.empty() ? NAN : v[v.size() / 2];
+  return v.empty() ? kNaN : v[v.size() / 2];
 }
 
 /// CPU time of this thread (ms): the CPU figures count the time the thread ran, so another

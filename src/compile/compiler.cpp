@@ -11,6 +11,7 @@
 
 #include "base/binomial.h"
 #include "base/error.h"
+#include "base/numbers.h"
 #include "compile/aperture_pruning.h"
 #include "compile/fit.h"
 #include "optics/lens_trace.h"
@@ -287,7 +288,7 @@ CompileCost estimate_compile_cost(const Lens& lens, const CompileOptions& option
 
 double machine_memory_bytes() {
   const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
-  double bytes = pages > 0 && page > 0 ? static_cast<double>(pages) * static_cast<double>(page) : INFINITY;
+  double bytes = pages > 0 && page > 0 ? static_cast<double>(pages) * static_cast<double>(page) : kInfinity;
   // A container's limit (cgroup v2, then v1) is what the process really has.
   for (const char* path : {"/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"}) {
     std::ifstream in(path);

@@ -10,6 +10,7 @@
 
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "base/numbers.h"
 #include "base/suggest.h"
 #include "compile/import/lens_import.h"
 #include "optics/agf_catalog.h"
@@ -179,7 +180,7 @@ ThinFilmLayer parse_layer(const json& v, const std::string& where, const std::st
   if (f.has("index") == f.has("material")) f.fail(pointer, "give the layer's 'index' or its 'material' (one of them)");
   if (f.has("thickness_nm") == f.has("quarter_wave_nm"))
     f.fail(pointer, "give the layer's 'thickness_nm' or its 'quarter_wave_nm' (one of them)");
-  const double quarter_wave = f.has("quarter_wave_nm") ? f.positive("quarter_wave_nm") : NAN;
+  const double quarter_wave = f.has("quarter_wave_nm") ? f.positive("quarter_wave_nm") : kNaN;
   ThinFilmLayer layer;
   if (f.has("index")) {
     layer.index = f.number("index");
@@ -315,7 +316,7 @@ double surface_sag(const Surface& s, double x, double y) {
   BlockReason status = BlockReason::none;
   double z = 0, slope = 0;
   transfer::sag(s, transfer::rho2(s, x, y), z, slope, status);
-  return status == BlockReason::none ? z : NAN;
+  return status == BlockReason::none ? z : kNaN;
 }
 
 void check_lens_geometry(const Lens& lens, const std::string& where) {

@@ -166,15 +166,14 @@ class Decomposer {
       return std::nullopt;
     const std::size_t k = pair_exps_.size();
     const std::vector<double> ca(c.begin(), c.begin() + k), cb(c.begin() + k, c.end());
-    const double scale = largest(c);
-    return RadialPair{sparse(pair_exps_, ca, scale), sparse(pair_exps_, cb, scale)};
+    return RadialPair{sparse(pair_exps_, ca), sparse(pair_exps_, cb)};
   }
 
   std::optional<SparsePoly> scalar(const SparsePoly& f) const {
     const std::vector<double> t = dense(f);
     std::vector<double> c;
     if (!scalar_->solve(t, c) || !LeastSquares::reproduces(scalar_->columns(), c, t)) return std::nullopt;
-    return sparse(scalar_exps_, c, largest(c));
+    return sparse(scalar_exps_, c);
   }
 
  private:
@@ -208,13 +207,9 @@ class Decomposer {
     return c;
   }
 
-  static double largest(const std::vector<double>& c) {
-    double s = 0;
-    for (double v : c) s = std::max(s, std::abs(v));
-    return s;
-  }
-
-  SparsePoly sparse(const std::vector<std::array<int, 4>>& exps, const std::vector<double>& c, double scale) const {
+  // Only exact zeros are dropped: the coefficients are of monomials of very different sizes (mm^k),
+  // so no threshold on their magnitude means the same for all of them.
+  SparsePoly sparse(const std::vector<std::array<int, 4>>& exps, const std::vector<double>& c) const {
     const int ni = static_cast<int>(invariants_.size());
     SparsePoly s;
     s.num_vars = ni;

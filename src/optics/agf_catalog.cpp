@@ -12,6 +12,7 @@
 
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "base/numbers.h"
 #include "base/text_encoding.h"
 
 namespace polyopt {
@@ -128,7 +129,7 @@ std::vector<OpticalMaterial> parse_agf(const std::string& bytes, const std::stri
       if (!(formula >= 0 && formula <= 100) || formula != std::floor(formula))
         throw Error(at, "NM: the formula number must be a whole number 1 to 13, got " + w[2]);
       g.formula = static_cast<int>(formula);
-      g.nd = w.size() > 4 ? number(4) : NAN;
+      g.nd = w.size() > 4 ? number(4) : kNaN;
       g.line = line_number;
       open = true;
     } else if (key == "CD" || key == "LD" || key == "IT" || key == "TD" || key == "ED" || key == "OD" || key == "BD" ||

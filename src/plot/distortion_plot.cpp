@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "base/numbers.h"
 #include "plot/axes.h"
 #include "plot/field_rays.h"
 #include "plot/plots.h"
@@ -66,8 +67,8 @@ Plot draw_distortion(const PlotInput& in) {
     for (int j = 0; j < kGrid; ++j) {
       const TraceResult& c = grid[i][j].exact;
       const TraceResult& r = grid[j][i].exact;
-      column.push_back({c.valid() ? c.x : NAN, c.valid() ? c.y : NAN});
-      row.push_back({r.valid() ? r.x : NAN, r.valid() ? r.y : NAN});
+      column.push_back({c.valid() ? c.x : kNaN, c.valid() ? c.y : kNaN});
+      row.push_back({r.valid() ? r.x : kNaN, r.valid() ? r.y : kNaN});
     }
     ax.polyline(column, exact_style);
     ax.polyline(row, exact_style);
@@ -88,8 +89,8 @@ Plot draw_distortion(const PlotInput& in) {
   for (int k = 1; k <= kCurve; ++k) {
     const double f = static_cast<double>(k) / kCurve, h = f * field;
     const ChiefPair p = chief_rays(in, 0, h, lambda);
-    const double de = p.exact.valid() ? 100 * (p.exact.y - h) / h : NAN;
-    const double dp = p.poly.valid() ? 100 * (p.poly.y - h) / h : NAN;
+    const double de = p.exact.valid() ? 100 * (p.exact.y - h) / h : kNaN;
+    const double dp = p.poly.valid() ? 100 * (p.poly.y - h) / h : kNaN;
     exact_curve.push_back({f, de});
     poly_curve.push_back({f, dp});
     if (std::isfinite(de)) lo = std::min(lo, de), hi = std::max(hi, de);

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "base/numbers.h"
 #include "plot/axes.h"
 #include "plot/field_rays.h"
 #include "plot/plots.h"
@@ -113,7 +114,7 @@ Plot draw_error(const PlotInput& in) {
   doc.text({left + 148, ly + 2}, "vignetting disagrees (one passes)", {11});
   doc.rect({left + 360, ly - 8}, 12, 12, {"#444", "#f4f4f4", 0.5});
   doc.text({left + 378, ly + 2}, "ray not aimed", {11});
-  const double rms = count ? std::sqrt(sum2 / count) : NAN;
+  const double rms = count ? std::sqrt(sum2 / count) : kNaN;
   doc.text({left, ly + 26},
            count
                ? fmt::format(

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "base/numbers.h"
 #include "plot/axes.h"
 #include "plot/field_rays.h"
 #include "plot/plots.h"
@@ -62,8 +63,8 @@ Plot draw_fans(const PlotInput& in) {
           const TraceResult q = aimed ? trace_polynomial(in, r) : TraceResult{};
           const double ee = 1000 * (section == 0 ? e.y - ref.y : e.x - ref.x);
           const double qe = 1000 * (section == 0 ? q.y - ref.y : q.x - ref.x);
-          c.exact.push_back({p, e.valid() ? ee : NAN});
-          c.poly.push_back({p, q.valid() ? qe : NAN});
+          c.exact.push_back({p, e.valid() ? ee : kNaN});
+          c.poly.push_back({p, q.valid() ? qe : kNaN});
           if (e.valid() && std::isfinite(ee)) extent = std::max(extent, std::abs(ee));
         }
         curves.push_back(c);

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "base/error.h"
+#include "base/numbers.h"
 #include "plot/axes.h"
 #include "plot/field_rays.h"
 #include "plot/plots.h"
@@ -95,7 +96,7 @@ Plot draw_spots(const PlotInput& in) {
       double cx = 0, cy = 0;
       for (const auto& p : spot.exact) cx += p[0], cy += p[1];
       if (!spot.exact.empty()) cx /= spot.exact.size(), cy /= spot.exact.size();
-      const double airy_um = na > 0 ? 0.61 * lambda / 1000 / na : NAN;
+      const double airy_um = na > 0 ? 0.61 * lambda / 1000 / na : kNaN;
       double extent = std::isfinite(airy_um) ? 1.3 * airy_um : 1.0;
       for (const auto& p : spot.exact)
         extent = std::max(extent, 1000 * std::max(std::abs(p[0] - cx), std::abs(p[1] - cy)));

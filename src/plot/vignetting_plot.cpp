@@ -12,6 +12,7 @@
 #include <cmath>
 #include <initializer_list>
 
+#include "base/numbers.h"
 #include "compile/evaluator.h"
 #include "compile/prescription.h"
 #include "plot/axes.h"
@@ -103,8 +104,8 @@ Plot draw_vignetting(const PlotInput& in) {
   for (int k = 0; k < kFieldSamples; ++k) {
     const double f = static_cast<double>(k) / (kFieldSamples - 1);
     const Flux flux = k == 0 ? axis : field_flux(in, poly, f * field);
-    const double re = axis.exact > 0 && flux.rays ? flux.exact / axis.exact : NAN;
-    const double rp = axis.poly > 0 && flux.rays ? flux.poly / axis.poly : NAN;
+    const double re = axis.exact > 0 && flux.rays ? flux.exact / axis.exact : kNaN;
+    const double rp = axis.poly > 0 && flux.rays ? flux.poly / axis.poly : kNaN;
     exact_curve.push_back({f, re});
     poly_curve.push_back({f, rp});
     samples.push_back(json{{"field", f},

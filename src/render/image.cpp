@@ -12,6 +12,7 @@
 
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "base/numbers.h"
 
 namespace polyopt {
 
@@ -80,7 +81,7 @@ void write_png(const Image& image, const std::string& path, double exposure) {
   const double gain = std::exp2(exposure);
   for (int y = 0; y < image.height; ++y) {
     for (int x = 0; x < image.width * 3; ++x)
-      row[x] = srgb8(gain * image.rgb[3 * static_cast<std::size_t>(y) * image.width + x]);
+      row[x] = srgb8(gain * static_cast<double>(image.rgb[3 * static_cast<std::size_t>(y) * image.width + x]));
     png_write_row(png, row.data());
   }
   png_write_end(png, nullptr);
@@ -132,12 +133,12 @@ ImageDifference compare_images(const Image& a, const Image& b) {
   ImageDifference d;
   double sum = 0;
   for (std::size_t i = 0; i < a.rgb.size(); ++i) {
-    const double e = static_cast<double>(a.rgb[i]) - b.rgb[i];
+    const double e = static_cast<double>(a.rgb[i]) - static_cast<double>(b.rgb[i]);
     sum += e * e;
     d.peak = std::max(d.peak, static_cast<double>(a.rgb[i]));
   }
   d.rms = std::sqrt(sum / std::max<std::size_t>(1, a.rgb.size()));
-  d.psnr_db = d.rms > 0 ? 20 * std::log10(d.peak / d.rms) : INFINITY;
+  d.psnr_db = d.rms > 0 ? 20 * std::log10(d.peak / d.rms) : kInfinity;
   return d;
 }
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "base/error.h"
+#include "base/numbers.h"
 #include "compile/sampling.h"
 #include "render/sample_rng.h"
 
@@ -30,7 +31,7 @@ RenderPlan plan_render(const Lens& lens, const CompiledLens& compiled, const Ren
     plan.scene = *o.scene_file;
   } else {
     const double efl = std::abs(compiled.paraxial.x.efl);
-    plan.scene = builtin_scene(o.scene, lens.object_at_infinity ? INFINITY : lens.object_distance_mm,
+    plan.scene = builtin_scene(o.scene, lens.object_at_infinity ? kInfinity : lens.object_distance_mm,
                                0.5 * lens.sensor_width_mm / efl, efl);
   }
   sort_near_to_far(plan.scene);

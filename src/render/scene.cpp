@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "base/error.h"
+#include "base/numbers.h"
 #include "base/suggest.h"
 
 namespace polyopt {
@@ -93,7 +94,7 @@ Scene builtin_scene(SceneKind kind, double focus_distance_mm, double half_field_
   if (kind == SceneKind::chart) {
     // The chart fills the field along x on the focused plane (or the directions at infinity).
     ScenePrimitive chart;
-    chart.distance_mm = finite ? focus_distance_mm : INFINITY;
+    chart.distance_mm = finite ? focus_distance_mm : kInfinity;
     const double half = finite ? focus_distance_mm * half_field_tan : half_field_tan;
     chart.half_size = {half, half};
     chart.bounded = false;
@@ -104,7 +105,7 @@ Scene builtin_scene(SceneKind kind, double focus_distance_mm, double half_field_
   // Bokeh: a 3 x 3 grid of disc lights over the field at each of three distances (near, a middle
   // one, and the focus). Disc radius: 0.4 % of the distance (an angular radius of 0.004).
   const double distances[3] = {finite ? 0.3 * focus_distance_mm : 15 * efl_mm,
-                               finite ? 0.6 * focus_distance_mm : 60 * efl_mm, finite ? focus_distance_mm : INFINITY};
+                               finite ? 0.6 * focus_distance_mm : 60 * efl_mm, finite ? focus_distance_mm : kInfinity};
   const double colours[3][3] = {{4, 2.4, 1.2}, {1.5, 3.5, 1.5}, {1.5, 2.5, 5}};
   for (int k = 0; k < 3; ++k) {
     const double d = distances[k];

@@ -47,7 +47,7 @@ Lens example_lens(double R1, double R2, double thickness, double image_distance)
 
 /// The two-plane ray from (xw, yw) on the plane dist0 before the first vertex to (xp, yp) on it.
 RayIn two_plane_ray(const float in[4], double dist0) {
-  const double ux = double(in[2]) - in[0], uy = double(in[3]) - in[1];
+  const double ux = double(in[2]) - double(in[0]), uy = double(in[3]) - double(in[1]);
   const double len = std::sqrt(ux * ux + uy * uy + dist0 * dist0);
   RayIn r;
   r.x = in[2];
@@ -96,9 +96,10 @@ system.evaluate(ray_in, ray_out);
     // The thick-lens formulas: focal length, principal planes (from their vertices, + toward
     // the image), and the Gaussian image of the object dist0 before the first vertex.
     const double n = glass.get_index(550), t = thickness;
-    const double f = 1 / ((n - 1) * (1 / double(R1) - 1 / double(R2) + (n - 1) * t / (n * R1 * R2)));
-    const double h1 = -f * (n - 1) * t / (n * R2), h2 = -f * (n - 1) * t / (n * R1);
-    const double so = dist0 + h1, si = 1 / (1 / f - 1 / so);
+    const double r1 = R1, r2 = R2;  // the supplement's floats, as doubles
+    const double f = 1 / ((n - 1) * (1 / r1 - 1 / r2 + (n - 1) * t / (n * r1 * r2)));
+    const double h1 = -f * (n - 1) * t / (n * r2), h2 = -f * (n - 1) * t / (n * r1);
+    const double so = double(dist0) + h1, si = 1 / (1 / f - 1 / so);
     const double image_distance = si + h2, m = -si / so;
     CAPTURE(f, h1, h2, image_distance, m);
     CHECK(focal_dist == Approx(image_distance).margin(2e-3));
@@ -142,8 +143,8 @@ system.evaluate(ray_in, ray_out);
       }
       const TraceResult exact = trace_exact(lens, two_plane_ray(ray.data(), dist0), options);
       REQUIRE(exact.valid());
-      const double ex = std::abs(out[0] - exact.x), ey = std::abs(out[1] - exact.y);
-      const double edx = std::abs(out[2] - exact.dx), edy = std::abs(out[3] - exact.dy);
+      const double ex = std::abs(double(out[0]) - exact.x), ey = std::abs(double(out[1]) - exact.y);
+      const double edx = std::abs(double(out[2]) - exact.dx), edy = std::abs(double(out[3]) - exact.dy);
       CAPTURE(ray[0], ray[1], ray[2], ray[3], exact.x, exact.y, exact.dx, exact.dy, ex, ey, edx, edy);
       // Within 7 mm of the axis the degree-5 terms leave about 10 nm; float round-off adds ~1 nm.
       CHECK(ex < 2e-5);  // mm

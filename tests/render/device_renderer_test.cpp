@@ -145,9 +145,10 @@ TEST_CASE("render: a point light (light-traced) carries the flux of a disc light
   double flux_a = 0, flux_b = 0, xa = 0, ya = 0, xb = 0, yb = 0;
   for (int y = 0; y < a.height; ++y)
     for (int x = 0; x < a.width; ++x) {
-      flux_a += a.at(x, y)[1], flux_b += b.at(x, y)[1];
-      xa += x * a.at(x, y)[1], ya += y * a.at(x, y)[1];
-      xb += x * b.at(x, y)[1], yb += y * b.at(x, y)[1];
+      const double ga = a.at(x, y)[1], gb = b.at(x, y)[1];  // green
+      flux_a += ga, flux_b += gb;
+      xa += x * ga, ya += y * ga;
+      xb += x * gb, yb += y * gb;
     }
   INFO("flux disc " << flux_a << ", point " << flux_b << "; centroid disc (" << xa / flux_a << ", " << ya / flux_a
                     << "), point (" << xb / flux_b << ", " << yb / flux_b << ")");
@@ -159,7 +160,7 @@ TEST_CASE("render: a point light (light-traced) carries the flux of a disc light
   CHECK(yb / flux_b > 0.5 * b.height);
   // The CPU render at fewer samples splats fewer light samples, but the same flux.
   double flux_cpu = 0;
-  for (float v : b_cpu.rgb) flux_cpu += v;
+  for (float v : b_cpu.rgb) flux_cpu += double(v);
   CHECK(std::abs(flux_cpu / 3 / flux_b - 1) < 0.05);
   // A plane in front hides it.
   ScenePrimitive wall;
@@ -169,6 +170,6 @@ TEST_CASE("render: a point light (light-traced) carries the flux of a disc light
   point.primitives = {wall, p};
   const Image hidden = render_device(device(), lens, c, o);
   double flux_hidden = 0;
-  for (float v : hidden.rgb) flux_hidden += v;
+  for (float v : hidden.rgb) flux_hidden += double(v);
   CHECK(flux_hidden == 0);
 }

@@ -62,7 +62,7 @@ TEST_CASE("scene file: planes, textures and lights load, nearest first", "[rende
   CHECK(t.height == 2);
   // sRGB in 8 bits and back: within half a code step (0.8 linear is code 231, steps of ~0.007).
   const float expected[12] = {0.8f, 0, 0, 0, 0.8f, 0, 0, 0, 0.8f, 0.8f, 0.8f, 0.8f};
-  for (int i = 0; i < 12; ++i) CHECK(std::abs(t.rgb[i] - expected[i]) < 0.004);
+  for (int i = 0; i < 12; ++i) CHECK(std::abs(t.rgb[i] - expected[i]) < 0.004f);
 }
 
 TEST_CASE("scene file: bad scenes name the file, the field and the value", "[render]") {

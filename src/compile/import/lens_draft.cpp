@@ -7,6 +7,7 @@
 #include <cstdlib>
 
 #include "base/error.h"
+#include "base/numbers.h"
 #include "base/suggest.h"
 #include "optics/material.h"
 #include "optics/paraxial.h"
@@ -87,7 +88,7 @@ double height_at(const Lens& lens, std::size_t i, double x0, double u0) {
 double largest_semi_diameter(const DraftSurface& s) {
   if (s.radius == 0.0) return INFINITY;
   const double q = 1.0 + s.conic;
-  return q > 0 ? std::abs(s.radius) / std::sqrt(q) : INFINITY;
+  return q > 0 ? std::abs(s.radius) / std::sqrt(q) : kInfinity;
 }
 
 }  // namespace
@@ -147,7 +148,7 @@ ImportedLens finish_draft(LensDraft d) {
 
   TransferMatrix mx, my;
   transfer_matrices(lens, n, d.wavelength_nm, mx, my);
-  const double efl = my.C != 0.0 ? -1.0 / my.C : INFINITY;
+  const double efl = my.C != 0.0 ? -1.0 / my.C : kInfinity;
 
   // The image plane at the paraxial focus where the file has no image distance.
   if (!d.image_distance_given) {
@@ -190,7 +191,7 @@ ImportedLens finish_draft(LensDraft d) {
     if (slope > 0) {
       chief_u = slope;
       chief_x = -ep_position * slope;
-      image_height = std::isfinite(efl) ? std::abs(efl) * slope : NAN;
+      image_height = std::isfinite(efl) ? std::abs(efl) * slope : kNaN;
     }
   } else {
     double object_height = d.object_height_mm;

@@ -7,6 +7,7 @@
 #include <map>
 
 #include "base/error.h"
+#include "base/numbers.h"
 #include "compile/import/lens_draft.h"
 #include "optics/agf_catalog.h"
 
@@ -306,7 +307,7 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
       std::vector<double> model;  // the words after the name: solve flags, then nd, vd, dPgF
       for (std::size_t k = 1; k < r.glass.size(); ++k) {
         double v = 0;
-        model.push_back(parse_number(r.glass[k], v) ? v : NAN);
+        model.push_back(parse_number(r.glass[k], v) ? v : kNaN);
       }
       const double nd = model.size() > 2 ? model[2] : 0.0, vd = model.size() > 3 ? model[3] : 0.0;
       if (upper(name) == "MIRROR") {
