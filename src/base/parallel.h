@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <ctime>
 #include <exception>
 #include <thread>
 #include <vector>
@@ -14,6 +15,14 @@ namespace polyopt {
 /// The number of threads "all cores" means here: std::thread::hardware_concurrency(), at
 /// least 1 (it may report 0 when it cannot tell).
 inline unsigned hardware_threads() { return std::max(1u, std::thread::hardware_concurrency()); }
+
+/// The CPU time this thread has run (s): timings by it do not count the time another process on
+/// the machine took the core.
+inline double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 /// Calls chunk(begin, end) for consecutive ranges covering [0, n), at most `threads` of them at
 /// once on as many threads; every range but the last holds a multiple of `grain` items, and no

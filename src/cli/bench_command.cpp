@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include <sys/resource.h>
-#include <time.h>
 #include <algorithm>
 #include <chrono>
 #include <iostream>
@@ -35,11 +34,7 @@ double median(std::vector<double> v) {
 
 /// CPU time of this thread (ms): the CPU figures count the time the thread ran, so another
 /// process on the machine does not inflate them.
-double thread_cpu_ms() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
-}
+double thread_cpu_ms() { return 1e3 * thread_cpu_seconds(); }
 
 json peak_json(const PeakRates& p) {
   return json{{"where", p.where},

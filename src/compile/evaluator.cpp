@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "base/cpu_dispatch.h"
 #include "base/parallel.h"
 
 namespace polyopt {
@@ -31,20 +32,10 @@ void BatchEvaluator::evaluate(const RayIn* rays, std::size_t n, TraceResult* out
       [&](std::size_t begin, std::size_t end) { evaluate_batch(*this, rays + begin, end - begin, out + begin); });
 }
 
-// The loops below are written for the compiler to vectorise across the rays of a block. Debian
-// builds for baseline x86-64 (SSE2, two doubles a vector); cloning the function for AVX2 + FMA
-// and AVX-512 (the x86-64-v3 and -v4 levels, chosen by the CPU's features at load time) lets it
-// use the wider units where the machine has them.
-// The hot loops sit in a lambda, inlined so that they are compiled for each clone's target.
-#if defined(__GNUC__)
-#define POLYOPT_ALWAYS_INLINE __attribute__((always_inline))
-#else
-#define POLYOPT_ALWAYS_INLINE
-#endif
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
-#endif
-void evaluate_batch(const BatchEvaluator& e, const RayIn* rays, std::size_t n, TraceResult* out) {
+// The loops below are written for the compiler to vectorise across the rays of a block, in a
+// function cloned for the machine's vector units (base/cpu_dispatch.h); the hot loops sit in a
+// lambda, inlined so that they are compiled for each clone's target.
+POLYOPT_CPU_CLONES void evaluate_batch(const BatchEvaluator& e, const RayIn* rays, std::size_t n, TraceResult* out) {
   const EvalPlan& plan = e.plan_;
   const auto& monomials = plan.monomials;
   const auto& radius2_ = e.radius2_;

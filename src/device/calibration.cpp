@@ -1,7 +1,6 @@
 #include "device/calibration.h"
 
 #include <fmt/format.h>
-#include <time.h>
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +8,9 @@
 #include <thread>
 #include <vector>
 
+#include "base/cpu_dispatch.h"
 #include "base/error.h"
+#include "base/parallel.h"
 
 namespace polyopt {
 namespace {
@@ -106,22 +107,8 @@ PeakRates opencl_peaks(OpenCLContext& context, const char* real_name, const std:
 
 // ---- CPU ------------------------------------------------------------------------------------
 
-double thread_cpu_seconds() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
-
-#if defined(__GNUC__)
-#define POLYOPT_ALWAYS_INLINE __attribute__((always_inline))
-#else
-#define POLYOPT_ALWAYS_INLINE
-#endif
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define POLYOPT_CLONES __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
-#else
-#define POLYOPT_CLONES
-#endif
+// The loops are compiled as the CPU evaluator is (base/cpu_dispatch.h), so that the peaks they
+// measure are the ones its code can reach.
 
 // 64 bytes of reals, as the CPU evaluator's blocks of eight doubles.
 typedef double Doubles __attribute__((vector_size(64)));
@@ -158,22 +145,22 @@ POLYOPT_ALWAYS_INLINE inline void triad_loop(Real* a, const Real* b, const Real*
 
 // The results go to memory: a function without side effects could be moved across the clock
 // reads around its call.
-POLYOPT_CLONES void fma_chains_double(long steps, double a, double b, double* result) {
+POLYOPT_CPU_CLONES void fma_chains_double(long steps, double a, double b, double* result) {
   fma_chains<Doubles>(steps, a, b, result);
 }
-POLYOPT_CLONES void fma_chains_float(long steps, float a, float b, float* result) {
+POLYOPT_CPU_CLONES void fma_chains_float(long steps, float a, float b, float* result) {
   fma_chains<Floats>(steps, a, b, result);
 }
-POLYOPT_CLONES void division_chains_double(long steps, double a, double b, double* result) {
+POLYOPT_CPU_CLONES void division_chains_double(long steps, double a, double b, double* result) {
   division_chains<Doubles>(steps, a, b, result);
 }
-POLYOPT_CLONES void division_chains_float(long steps, float a, float b, float* result) {
+POLYOPT_CPU_CLONES void division_chains_float(long steps, float a, float b, float* result) {
   division_chains<Floats>(steps, a, b, result);
 }
-POLYOPT_CLONES void triad_double(double* a, const double* b, const double* c, double s, std::size_t n) {
+POLYOPT_CPU_CLONES void triad_double(double* a, const double* b, const double* c, double s, std::size_t n) {
   triad_loop(a, b, c, s, n);
 }
-POLYOPT_CLONES void triad_float(float* a, const float* b, const float* c, float s, std::size_t n) {
+POLYOPT_CPU_CLONES void triad_float(float* a, const float* b, const float* c, float s, std::size_t n) {
   triad_loop(a, b, c, s, n);
 }
 
