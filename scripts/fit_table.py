@@ -5,7 +5,7 @@ the best Taylor expansion (degrees 3..11) beside the fit at its configured degre
 Usage: python3 scripts/fit_table.py [build/polyopt] [--rays N]
 Errors are `polyopt validate` (float kernel against the exact tracer kernel, PoCL, the standard
 rays, which are not training rays); the fit time and the kernels' rays per second are
-`polyopt bench --fit` (one run) on 200,000 rays.
+`polyopt bench --fit` on 1,000,000 rays, the median of 3 runs.
 """
 import json, os, subprocess, sys
 
@@ -46,7 +46,7 @@ for name, entry in config["lenses"].items():
     if entry["fit"].get("aperture_degree"):
         options += ["--aperture-degree", str(entry["fit"]["aperture_degree"])]
     fit = run("validate", path, "--fit", "--degree", str(degree), *options, "--json", *extra)
-    bench = run("bench", path, "--fit", "--degree", str(degree), *options, "--rays", "200000", "--repeat", "1",
+    bench = run("bench", path, "--fit", "--degree", str(degree), *options, "--rays", "1000000", "--repeat", "3",
                 "--json")
     t, f = zones(best[1]), zones(fit)
     print(f"| {name} | {best[0]}, {best[1]['terms']}, {t[0]:.3g} / {t[1]:.3g} / {t[2]:.3g} "

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdlib>
+#include <filesystem>
 
 #include "base/error.h"
 #include "base/numbers.h"
@@ -139,9 +140,7 @@ ImportedLens finish_draft(LensDraft d) {
   if (d.surfaces.empty()) throw Error(d.where, "the file describes no surfaces between the object and the image");
   if (d.name.empty()) {
     // A file without a title: its name without directory and extension.
-    const auto slash = d.where.find_last_of('/');
-    d.name = d.where.substr(slash == std::string::npos ? 0 : slash + 1);
-    if (const auto dot = d.name.rfind('.'); dot != std::string::npos && dot > 0) d.name.resize(dot);
+    d.name = std::filesystem::path(d.where).stem().string();
   }
   Lens lens = paraxial_lens(d);
   const std::size_t n = d.surfaces.size();

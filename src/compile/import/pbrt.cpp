@@ -69,7 +69,6 @@ ImportedLens import_pbrt(const std::string& bytes, const std::string& where) {
     d.surfaces.push_back(s);
   }
   if (d.surfaces.empty()) throw Error(where, "no lens rows (radius, thickness, index, aperture diameter)");
-  if (d.name.empty()) d.name = "pbrt lens";
   // pbrt's lens files are camera lenses for its default 35 mm film.
   d.image_height_mm = std::hypot(18.0, 12.0);
   d.notes.push_back("the sensor is 35 mm film (36 x 24 mm), pbrt's default");

@@ -61,3 +61,9 @@ TEST_CASE("pbrt: malformed rows are refused with the line", "[import]") {
         "t.dat:2: a second stop (index 0); the first is on line 1");
   CHECK(error_of("# only comments\n") == "t.dat: no lens rows (radius, thickness, index, aperture diameter)");
 }
+
+TEST_CASE("pbrt: a table without a title is named after its file, without directory and extension", "[import]") {
+  const std::string untitled = "0 5 0 12\n61.7 6 1.5168 25.4\n-44.2 2.5 1.6727 25.4\n-129.0 0 1 25.4\n";
+  CHECK(import_pbrt(untitled, "lenses/wide.angle.dat").prescription.at("name") == "wide.angle");
+  CHECK(import_pbrt(untitled, "doublet").prescription.at("name") == "doublet");
+}
