@@ -3,6 +3,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "compile/evaluator.h"
+
 namespace polyopt::cli {
 
 std::string stem_of(const std::string& path) { return std::filesystem::path(path).stem().string(); }

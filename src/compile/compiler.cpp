@@ -14,6 +14,7 @@
 #include "base/numbers.h"
 #include "compile/aperture_pruning.h"
 #include "compile/fit.h"
+#include "compile/prescription.h"
 #include "optics/lens_trace.h"
 #include "optics/paraxial.h"
 
@@ -62,34 +63,6 @@ std::vector<CompiledGhost> compile_ghosts(const Lens& lens, const CompileOptions
     ghosts = std::move(brightest);
   }
   return ghosts;
-}
-
-Lens reversed_lens(const Lens& lens, double image_distance_mm) {
-  // Mirror z: z' = -z. Every sag changes sign (radius and A terms negate, k stays), the surfaces
-  // come in the opposite order, and each medium after a surface is the one before it originally.
-  Lens r = lens;
-  r.surfaces.clear();
-  const std::size_t n = lens.surfaces.size();
-  // The input plane is the image plane: a flat, index-matched plane with no rim of its own.
-  Surface sensor;
-  sensor.thickness = image_distance_mm;
-  sensor.semi_diameter = INFINITY;
-  r.surfaces.push_back(sensor);
-  for (std::size_t j = 0; j < n; ++j) {
-    const Surface& o = lens.surfaces[n - 1 - j];
-    Surface s = o;
-    s.radius = -o.radius;
-    for (double& a : s.aspheric) a = -a;
-    // Light coming from the image side meets a coating's layers in the opposite order.
-    std::reverse(s.coating.layers.begin(), s.coating.layers.end());
-    s.material = lens.medium_before(n - 1 - j);
-    s.thickness = (n - 1 - j) > 0 ? lens.surfaces[n - 2 - j].thickness : 0.0;
-    r.surfaces.push_back(s);
-  }
-  r.object_at_infinity = true;
-  // The stop found by the rim rule stays the same rim (the reversed beam is the same beam).
-  if (n > 0) r.limiting_rim = static_cast<int>(n - aperture_stop(lens));
-  return r;
 }
 
 namespace {
@@ -306,6 +279,16 @@ void check_compile_cost(const CompileCost& cost, double memory_bytes) {
       fmt::format("--degree {} with {} variables needs about {:.3g} GiB, more than the {:.3g} GiB this machine "
                   "has",
                   cost.degree, cost.num_vars, cost.bytes / GiB, memory_bytes / GiB));
+}
+
+RaySetOptions ray_set_options_for(const CompiledLens& c, int target_rays) {
+  RaySetOptions ro;
+  ro.target_rays = target_rays;
+  ro.spectral = c.num_vars == 5;
+  ro.wavelength_nm = c.wavelength_nm;
+  ro.reverse = c.reverse;
+  ro.image_distance_mm = c.image_distance_mm;
+  return ro;
 }
 
 }  // namespace polyopt

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "compile/ray_set.h"
 #include "compile/sparse_poly.h"
 #include "compile/symmetric_form.h"
 #include "optics/ghost.h"
@@ -216,8 +217,9 @@ struct CompiledGhost {
 std::vector<CompiledGhost> compile_ghosts(const Lens& lens, const CompileOptions& options, double min_intensity = 0,
                                           int max_ghosts = 0);
 
-/// The lens as seen from the image side (surfaces reversed, z mirrored), for reverse tracing.
-Lens reversed_lens(const Lens& lens, double image_distance_mm);
+/// The standard ray set's options that match a compiled lens (its wavelength, variables and
+/// direction).
+RaySetOptions ray_set_options_for(const CompiledLens& compiled, int target_rays);
 
 /// What the exact tracer must trace to reproduce `compiled`: the lens as traced (reversed with
 /// reverse) and the options that put its output plane where the polynomials' is.

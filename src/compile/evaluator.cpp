@@ -155,4 +155,14 @@ POLYOPT_CPU_CLONES void evaluate_batch(const BatchEvaluator& e, const RayIn* ray
   }
 }
 
+Accuracy cpu_accuracy(const Lens& lens, const CompiledLens& compiled, const RaySet& set) {
+  const ExactReference reference = exact_reference(lens, compiled);
+  std::vector<TraceResult> exact, poly(set.rays.size());
+  for (const RayIn& r : set.rays) exact.push_back(trace_exact(reference.lens, r, reference.options));
+  // The plan's evaluator, not evaluate_compiled (the reference it is tested against): at degree
+  // 11 with the wavelength the reference spends seconds on what the plan does in milliseconds.
+  BatchEvaluator(compiled).evaluate(set.rays.data(), set.rays.size(), poly.data());
+  return compare_results(exact, poly, set.field);
+}
+
 }  // namespace polyopt

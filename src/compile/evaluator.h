@@ -36,4 +36,8 @@ class BatchEvaluator {
   std::vector<double> obscuration2_;  ///< 0 where an aperture has no obscuration
 };
 
+/// The accuracy of `compiled` over `set` (made with ray_set_options_for(compiled, ...)) against
+/// the exact tracer, both on the CPU: what `polyopt compile` reports.
+Accuracy cpu_accuracy(const Lens& lens, const CompiledLens& compiled, const RaySet& set);
+
 }  // namespace polyopt

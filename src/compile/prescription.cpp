@@ -478,4 +478,32 @@ Lens load_lens(const std::string& path, const std::string& format) {
   return parse_lens(import_lens(bytes, where, f).prescription.dump(), where);
 }
 
+Lens reversed_lens(const Lens& lens, double image_distance_mm) {
+  // Mirror z: z' = -z. Every sag changes sign (radius and A terms negate, k stays), the surfaces
+  // come in the opposite order, and each medium after a surface is the one before it originally.
+  Lens r = lens;
+  r.surfaces.clear();
+  const std::size_t n = lens.surfaces.size();
+  // The input plane is the image plane: a flat, index-matched plane with no rim of its own.
+  Surface sensor;
+  sensor.thickness = image_distance_mm;
+  sensor.semi_diameter = kInfinity;
+  r.surfaces.push_back(sensor);
+  for (std::size_t j = 0; j < n; ++j) {
+    const Surface& o = lens.surfaces[n - 1 - j];
+    Surface s = o;
+    s.radius = -o.radius;
+    for (double& a : s.aspheric) a = -a;
+    // Light coming from the image side meets a coating's layers in the opposite order.
+    std::reverse(s.coating.layers.begin(), s.coating.layers.end());
+    s.material = lens.medium_before(n - 1 - j);
+    s.thickness = (n - 1 - j) > 0 ? lens.surfaces[n - 2 - j].thickness : 0.0;
+    r.surfaces.push_back(s);
+  }
+  r.object_at_infinity = true;
+  // The stop found by the rim rule stays the same rim (the reversed beam is the same beam).
+  if (n > 0) r.limiting_rim = static_cast<int>(n - aperture_stop(lens));
+  return r;
+}
+
 }  // namespace polyopt

@@ -23,4 +23,8 @@ void check_lens_geometry(const Lens& lens, const std::string& where);
 /// outside the surface's domain and on its edge, where the slope is infinite.
 double surface_sag(const Surface& surface, double x, double y);
 
+/// The lens as seen from the image side (surfaces reversed, z mirrored), for reverse tracing:
+/// its first surface is the image plane, image_distance_mm before the last vertex.
+Lens reversed_lens(const Lens& lens, double image_distance_mm);
+
 }  // namespace polyopt

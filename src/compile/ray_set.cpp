@@ -5,22 +5,11 @@
 #include <cmath>
 #include <functional>
 
-#include "compile/compiler.h"
-#include "compile/evaluator.h"
+#include "compile/prescription.h"
 #include "compile/ray_aiming.h"
 #include "optics/paraxial.h"
 
 namespace polyopt {
-
-RaySetOptions ray_set_options_for(const CompiledLens& c, int target_rays) {
-  RaySetOptions ro;
-  ro.target_rays = target_rays;
-  ro.spectral = c.num_vars == 5;
-  ro.wavelength_nm = c.wavelength_nm;
-  ro.reverse = c.reverse;
-  ro.image_distance_mm = c.image_distance_mm;
-  return ro;
-}
 
 RaySet standard_rays(const Lens& original, const RaySetOptions& options) {
   RaySet set;
@@ -179,16 +168,6 @@ Accuracy compare_results(const std::vector<TraceResult>& reference, const std::v
   for (int z = 0; z < 3; ++z) finish(a.zones[z], zone[z], dir_zone[z]);
   finish(a.inner, inner, dir_inner);
   return a;
-}
-
-Accuracy cpu_accuracy(const Lens& lens, const CompiledLens& compiled, const RaySet& set) {
-  const ExactReference reference = exact_reference(lens, compiled);
-  std::vector<TraceResult> exact, poly(set.rays.size());
-  for (const RayIn& r : set.rays) exact.push_back(trace_exact(reference.lens, r, reference.options));
-  // The plan's evaluator, not evaluate_compiled (the reference it is tested against): at degree
-  // 11 with the wavelength the reference spends seconds on what the plan does in milliseconds.
-  BatchEvaluator(compiled).evaluate(set.rays.data(), set.rays.size(), poly.data());
-  return compare_results(exact, poly, set.field);
 }
 
 }  // namespace polyopt

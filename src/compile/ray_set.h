@@ -30,10 +30,6 @@ struct RaySet {
   std::vector<double> dropped_fields;  ///< the field fraction of each dropped field point
 };
 
-struct CompiledLens;
-/// The ray set options that match a compiled lens (its wavelength, variables and direction).
-RaySetOptions ray_set_options_for(const CompiledLens& compiled, int target_rays);
-
 /// Builds the ray set for `lens` (docs: field points along the sensor's x axis, y axis and
 /// diagonal at 0, 10, ..., 100 % of the half-diagonal where inside the sensor; a hexapolar
 /// pattern over the stop for each).
@@ -56,9 +52,5 @@ struct Accuracy {
 
 Accuracy compare_results(const std::vector<TraceResult>& reference, const std::vector<TraceResult>& test,
                          const std::vector<double>& field);
-
-/// The accuracy of `compiled` over `set` (made with ray_set_options_for(compiled, ...)) against
-/// the exact tracer, both on the CPU: what `polyopt compile` reports.
-Accuracy cpu_accuracy(const Lens& lens, const CompiledLens& compiled, const RaySet& set);
 
 }  // namespace polyopt

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "base/error.h"
+#include "compile/prescription.h"
 #include "compile/ray_aiming.h"
 
 namespace polyopt {

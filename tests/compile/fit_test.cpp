@@ -24,6 +24,7 @@
 
 #include "base/error.h"
 #include "compile/compiler.h"
+#include "compile/evaluator.h"
 #include "compile/prescription.h"
 #include "compile/ray_set.h"
 #include "emit/blob.h"
