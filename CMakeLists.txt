@@ -43,6 +43,7 @@ add_library(polyopt STATIC
   src/base/atomic_file.cpp
   src/base/suggest.cpp
   src/base/text_encoding.cpp
+  src/base/json_fields.cpp
   src/poly/monomial_index.cpp
   src/optics/material.cpp
   src/optics/agf_catalog.cpp
@@ -134,6 +135,7 @@ if(POLYOPT_BUILD_TESTS)
     tests/main.cpp
     tests/base/suggest_test.cpp
     tests/base/text_encoding_test.cpp
+    tests/base/json_fields_test.cpp
     tests/base/parallel_test.cpp
     tests/poly/trunc_poly_test.cpp
     tests/poly/poly_term_test.cpp

@@ -11,6 +11,10 @@ namespace polyopt {
 /// three encodings Zemax lens files and AGF glass catalogues come in).
 std::string decode_text(const std::string& bytes);
 
+/// The lines of a text, without their line ends ("\n" or "\r\n"); line k of the file is
+/// element k - 1. A final line end starts no further line.
+std::vector<std::string> split_lines(const std::string& text);
+
 /// The words of a line: its runs of characters other than white space.
 std::vector<std::string> split_words(const std::string& line);
 

@@ -10,8 +10,8 @@
 
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "base/json_fields.h"
 #include "base/numbers.h"
-#include "base/suggest.h"
 #include "compile/import/lens_import.h"
 #include "optics/agf_catalog.h"
 #include "optics/paraxial.h"
@@ -22,130 +22,10 @@ namespace {
 
 using json = nlohmann::json;
 
-std::string describe(const json& v) {
-  switch (v.type()) {
-    case json::value_t::string: return "string " + v.dump();
-    case json::value_t::boolean: return std::string("boolean ") + (v.get<bool>() ? "true" : "false");
-    case json::value_t::null: return "null";
-    case json::value_t::array: return "an array";
-    case json::value_t::object: return "an object";
-    default: return v.dump();
-  }
-}
-
 std::string number_text(double v) { return fmt::format("{}", v); }
 
-/// The unit of a key's value, for messages: " mm" for lengths, " nm" for wavelengths.
-std::string unit_of(const std::string& key) {
-  auto ends_with = [&](const char* suffix) {
-    const std::string s = suffix;
-    return key.size() >= s.size() && key.compare(key.size() - s.size(), s.size(), s) == 0;
-  };
-  if (ends_with("_mm") || key == "radius" || key == "thickness" || key == "semi_diameter" || key == "obscuration")
-    return " mm";
-  if (ends_with("_nm")) return " nm";
-  return "";
-}
-
-/// "Did you mean" for an unknown key: the nearest allowed keys, and a key that is the unknown
-/// one with its unit suffix ('height' -> 'height_mm'), which edit distance alone misses.
-std::string suggest_key(const std::string& key, const std::vector<std::string>& allowed) {
-  for (const char* suffix : {"_mm", "_nm"})
-    if (std::find(allowed.begin(), allowed.end(), key + suffix) != allowed.end())
-      return " (did you mean '" + key + suffix + "'?)";
-  return did_you_mean(key, allowed, 2);
-}
-
-/// Line and column (from 1) of byte `offset` of `text`.
-std::string line_column(const std::string& text, std::size_t offset) {
-  std::size_t line = 1, column = 1;
-  for (std::size_t i = 0; i < offset && i < text.size(); ++i) {
-    if (text[i] == '\n') {
-      ++line;
-      column = 1;
-    } else {
-      ++column;
-    }
-  }
-  return fmt::format("line {}, column {}", line, column);
-}
-
-/// The word of `text` that ends at byte `end` (exclusive), for naming a bad literal.
-std::string word_before(const std::string& text, std::size_t end) {
-  end = std::min(end, text.size());
-  std::size_t begin = end;
-  while (begin > 0 && (std::isalnum(static_cast<unsigned char>(text[begin - 1])) || text[begin - 1] == '-' ||
-                       text[begin - 1] == '+' || text[begin - 1] == '.'))
-    --begin;
-  std::size_t stop = end;
-  while (stop < text.size() && std::isalnum(static_cast<unsigned char>(text[stop]))) ++stop;
-  return text.substr(begin, stop - begin);
-}
-
-/// Reads one JSON object's fields, remembering which keys were used so the rest can be
-/// reported, all at once, as unknown.
-class Fields {
- public:
-  Fields(const json& object, std::string where, std::string pointer, std::vector<std::string> allowed)
-      : object_(object), where_(std::move(where)), pointer_(std::move(pointer)), allowed_(std::move(allowed)) {
-    if (!object_.is_object()) fail(pointer_.empty() ? "/" : pointer_, "must be an object, got " + describe(object_));
-    std::vector<std::string> unknown;
-    for (auto it = object_.begin(); it != object_.end(); ++it)
-      if (std::find(allowed_.begin(), allowed_.end(), it.key()) == allowed_.end()) unknown.push_back(it.key());
-    if (!unknown.empty()) {
-      std::string text = unknown.size() == 1 ? "unknown key " : "unknown keys ";
-      for (std::size_t i = 0; i < unknown.size(); ++i) {
-        if (i) text += ", ";
-        text += "'" + unknown[i] + "'" + suggest_key(unknown[i], allowed_);
-      }
-      fail(pointer_.empty() ? "/" : pointer_, text);
-    }
-  }
-
-  bool has(const std::string& key) const { return object_.contains(key); }
-  std::string at(const std::string& key) const { return pointer_ + "/" + key; }
-  const json& get(const std::string& key) const { return object_.at(key); }
-
-  [[noreturn]] void fail(const std::string& pointer, const std::string& what) const {
-    throw Error(where_ + ": " + pointer, what);
-  }
-  void require(const std::string& key) const {
-    if (!has(key)) fail(pointer_.empty() ? "/" : pointer_, "missing required key '" + key + "'");
-  }
-
-  double number(const std::string& key) const {
-    require(key);
-    const json& v = get(key);
-    if (!v.is_number()) fail(at(key), "must be a number, got " + describe(v));
-    const double d = v.get<double>();
-    if (!std::isfinite(d)) fail(at(key), "must be finite, got " + number_text(d));
-    return d;
-  }
-  double number_or(const std::string& key, double fallback) const { return has(key) ? number(key) : fallback; }
-  double positive(const std::string& key) const {
-    const double d = number(key);
-    if (!(d > 0)) fail(at(key), "must be > 0, got " + number_text(d) + unit_of(key));
-    return d;
-  }
-  std::string text(const std::string& key) const {
-    require(key);
-    const json& v = get(key);
-    if (!v.is_string()) fail(at(key), "must be a string, got " + describe(v));
-    return v.get<std::string>();
-  }
-  bool flag(const std::string& key) const {
-    if (!has(key)) return false;
-    const json& v = get(key);
-    if (!v.is_boolean()) fail(at(key), "must be true or false, got " + describe(v));
-    return v.get<bool>();
-  }
-
- private:
-  const json& object_;
-  std::string where_;
-  std::string pointer_;
-  std::vector<std::string> allowed_;
-};
+/// Reads one JSON object's fields (base/json_fields.h).
+using Fields = JsonFields<json>;
 
 OpticalMaterial parse_material(const json& v, const std::string& where, const std::string& pointer) {
   if (v.is_string()) {
@@ -156,7 +36,7 @@ OpticalMaterial parse_material(const json& v, const std::string& where, const st
       throw Error(where + ": " + pointer, e.what());
     }
   }
-  if (!v.is_object()) throw Error(where + ": " + pointer, "must be a glass name or an object, got " + describe(v));
+  if (!v.is_object()) throw Error(where + ": " + pointer, "must be a glass name or an object, got " + describe_json(v));
   Fields f(v, where, pointer, {"nd", "vd", "n"});
   if (f.has("n")) {
     if (f.has("nd") || f.has("vd")) f.fail(pointer, "give either 'n' or 'nd' and 'vd', not both");
@@ -227,7 +107,7 @@ Coating parse_coating(const json& v, const std::string& where, const std::string
     throw Error(where + ": " + pointer,
                 "must be \"none\", a layer {\"material\": \"MgF2\", \"quarter_wave_nm\": 550} "
                 "or {\"layers\": [...]}, got " +
-                    describe(v));
+                    describe_json(v));
   if (!v.contains("layers")) {
     coating.layers.push_back(parse_layer(v, where, pointer));
     return coating;
@@ -236,7 +116,7 @@ Coating parse_coating(const json& v, const std::string& where, const std::string
   const json& layers = f.get("layers");
   if (!layers.is_array() || layers.empty())
     f.fail(f.at("layers"),
-           "must be a non-empty array of layers {\"index\": n, \"thickness_nm\": t}, got " + describe(layers));
+           "must be a non-empty array of layers {\"index\": n, \"thickness_nm\": t}, got " + describe_json(layers));
   for (std::size_t i = 0; i < layers.size(); ++i)
     coating.layers.push_back(parse_layer(layers[i], where, f.at("layers") + "/" + std::to_string(i)));
   return coating;
@@ -269,11 +149,11 @@ Surface parse_surface(const json& v, const std::string& where, const std::string
   s.conic = f.number_or("conic", 0.0);
   if (f.has("aspheric")) {
     const json& a = f.get("aspheric");
-    if (!a.is_array()) f.fail(f.at("aspheric"), "must be an array of numbers [A4, A6, ...], got " + describe(a));
+    if (!a.is_array()) f.fail(f.at("aspheric"), "must be an array of numbers [A4, A6, ...], got " + describe_json(a));
     if (a.size() > 8) f.fail(f.at("aspheric"), fmt::format("at most 8 coefficients (A4 to A18), got {}", a.size()));
     for (std::size_t i = 0; i < a.size(); ++i) {
       const std::string p = f.at("aspheric") + "/" + std::to_string(i);
-      if (!a[i].is_number()) f.fail(p, "must be a number, got " + describe(a[i]));
+      if (!a[i].is_number()) f.fail(p, "must be a number, got " + describe_json(a[i]));
       const double d = a[i].get<double>();
       if (!std::isfinite(d)) f.fail(p, "must be finite, got " + number_text(d));
       s.aspheric.push_back(d);
@@ -292,7 +172,7 @@ Surface parse_surface(const json& v, const std::string& where, const std::string
     else if (text == "y" || text == "Y")
       s.profile = Profile::cylindrical_y;
     else
-      f.fail(f.at("cylindrical"), "must be \"x\" (curved along x) or \"y\" (curved along y), got " + describe(c));
+      f.fail(f.at("cylindrical"), "must be \"x\" (curved along x) or \"y\" (curved along y), got " + describe_json(c));
   }
   if (f.has("material"))
     s.material = parse_material(f.get("material"), where, f.at("material"));
@@ -305,7 +185,7 @@ Surface parse_surface(const json& v, const std::string& where, const std::string
                                      : "a mirror reflects everything here: it takes no coating");
   }
   if (f.has("comment") && !f.get("comment").is_string())
-    f.fail(f.at("comment"), "must be a string, got " + describe(f.get("comment")));
+    f.fail(f.at("comment"), "must be a string, got " + describe_json(f.get("comment")));
   return s;
 }
 
@@ -382,40 +262,18 @@ void check_lens_geometry(const Lens& lens, const std::string& where) {
 }
 
 Lens parse_lens(const std::string& text, const std::string& where) {
-  json doc;
-  if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw Error(where, "invalid JSON: the file is empty");
-  try {
-    doc = json::parse(text);
-  } catch (const json::parse_error& e) {
-    // nlohmann's message carries the line and column; keep it, without the exception id.
-    std::string what = e.what();
-    const auto colon = what.find("] ");
-    if (colon != std::string::npos) what = what.substr(colon + 2);
-    // NaN and infinities are not JSON; say so rather than only "invalid literal".
-    const std::string word = word_before(text, e.byte);
-    for (const char* literal : {"NaN", "nan", "Infinity", "-Infinity", "+Infinity", "inf", "-inf"})
-      if (word == literal) what += "; " + word + " is not a JSON number (JSON has no NaN or infinities)";
-    throw Error(where, "invalid JSON: " + what);
-  } catch (const json::out_of_range& e) {
-    // A number beyond the range of a double ("1e400"): nlohmann names the token but not where.
-    std::string token = e.what();
-    const auto quote = token.find('\'');
-    token = quote == std::string::npos ? "" : token.substr(quote + 1, token.rfind('\'') - quote - 1);
-    const auto at = token.empty() ? std::string::npos : text.find(token);
-    throw Error(where, "invalid JSON: " + (at == std::string::npos ? std::string() : line_column(text, at) + ": ") +
-                           "number " + token + " is out of the range of a double (about 1.8e308)");
-  }
+  const json doc = parse_json<json>(text, where);
   Fields f(doc, where, "",
            {"name", "source", "focal_length_mm", "focal_length_x_mm", "f_number", "wavelength_nm", "object_distance_mm",
             "sensor", "notes", "glass_catalogs", "absorption", "surfaces"});
   // AGF catalogues named by the prescription, relative to its directory, before its glasses.
   if (f.has("glass_catalogs")) {
     const json& list = f.get("glass_catalogs");
-    if (!list.is_array()) f.fail("/glass_catalogs", "must be an array of AGF file names, got " + describe(list));
+    if (!list.is_array()) f.fail("/glass_catalogs", "must be an array of AGF file names, got " + describe_json(list));
     const std::filesystem::path base = std::filesystem::path(where).parent_path();
     for (std::size_t i = 0; i < list.size(); ++i) {
       const std::string pointer = "/glass_catalogs/" + std::to_string(i);
-      if (!list[i].is_string()) f.fail(pointer, "must be a file name, got " + describe(list[i]));
+      if (!list[i].is_string()) f.fail(pointer, "must be a file name, got " + describe_json(list[i]));
       const std::filesystem::path file = list[i].get<std::string>();
       load_glass_catalog((file.is_absolute() || base.empty() ? file : base / file).string());
     }
@@ -439,7 +297,7 @@ Lens parse_lens(const std::string& text, const std::string& where) {
       lens.object_distance_mm = f.positive("object_distance_mm");
       lens.object_at_infinity = false;
     } else {
-      f.fail("/object_distance_mm", "must be a distance in mm or \"infinity\", got " + describe(o));
+      f.fail("/object_distance_mm", "must be a distance in mm or \"infinity\", got " + describe_json(o));
     }
   }
   if (f.has("absorption")) lens.absorption = f.flag("absorption");
@@ -450,7 +308,7 @@ Lens parse_lens(const std::string& text, const std::string& where) {
   }
   f.require("surfaces");
   const json& surfaces = f.get("surfaces");
-  if (!surfaces.is_array()) f.fail("/surfaces", "must be an array of surfaces, got " + describe(surfaces));
+  if (!surfaces.is_array()) f.fail("/surfaces", "must be an array of surfaces, got " + describe_json(surfaces));
   if (surfaces.empty()) f.fail("/surfaces", "a lens needs at least one surface");
   for (std::size_t i = 0; i < surfaces.size(); ++i)
     lens.surfaces.push_back(parse_surface(surfaces[i], where, "/surfaces/" + std::to_string(i)));

@@ -101,13 +101,9 @@ std::vector<OpticalMaterial> parse_agf(const std::string& bytes, const std::stri
     glasses.push_back(std::move(m));
     open = false;
   };
-  std::size_t line_number = 0, start = 0;
-  while (start < text.size()) {
-    std::size_t end = text.find('\n', start);
-    if (end == std::string::npos) end = text.size();
-    const std::string line = text.substr(start, end - start);
-    start = end + 1;
-    ++line_number;
+  const std::vector<std::string> lines = split_lines(text);
+  for (std::size_t line_number = 1; line_number <= lines.size(); ++line_number) {
+    const std::string& line = lines[line_number - 1];
     const auto w = split_words(line);
     if (w.empty()) continue;
     const std::string at = fmt::format("{}:{}", where, line_number);

@@ -12,7 +12,7 @@
 #include <sstream>
 
 #include "base/error.h"
-#include "base/suggest.h"
+#include "base/json_fields.h"
 #include "render/image.h"
 
 namespace polyopt {
@@ -20,61 +20,17 @@ namespace {
 
 using json = nlohmann::ordered_json;  // keys in file order, for the messages
 
-std::string describe(const json& v) {
-  if (v.is_string()) return "\"" + v.get<std::string>() + "\"";
-  if (v.is_array()) return "an array";
-  if (v.is_object()) return "an object";
-  return v.dump();
-}
-
-/// "Did you mean" for an unknown key: the key with its unit suffix ('radius' -> 'radius_mm'),
-/// which edit distance alone misses, else the nearest allowed keys.
-std::string suggest_key(const std::string& key, const std::vector<std::string>& allowed) {
-  if (std::find(allowed.begin(), allowed.end(), key + "_mm") != allowed.end())
-    return " (did you mean '" + key + "_mm'?)";
-  return did_you_mean(key, allowed, 2);
-}
-
-/// One object's fields; unknown keys are reported, all at once, when it is made.
-class Fields {
+/// One object's fields (base/json_fields.h), with the scene's pairs and colours.
+class Fields : public JsonFields<json> {
  public:
-  Fields(const json& object, std::string where, std::string pointer, std::vector<std::string> allowed)
-      : object_(object), where_(std::move(where)), pointer_(std::move(pointer)) {
-    if (!object_.is_object()) fail(self(), "must be an object, got " + describe(object_));
-    std::string unknown;
-    int count = 0;
-    for (auto it = object_.begin(); it != object_.end(); ++it)
-      if (std::find(allowed.begin(), allowed.end(), it.key()) == allowed.end()) {
-        unknown += (count++ ? ", '" : "'") + it.key() + "'" + suggest_key(it.key(), allowed);
-      }
-    if (count) fail(self(), (count == 1 ? "unknown key " : "unknown keys ") + unknown);
-  }
-  std::string self() const { return pointer_.empty() ? "/" : pointer_; }
-  std::string at(const std::string& key) const { return pointer_ + "/" + key; }
-  bool has(const std::string& key) const { return object_.contains(key); }
-  const json& get(const std::string& key) const {
-    if (!has(key)) fail(self(), "missing required key '" + key + "'");
-    return object_.at(key);
-  }
-  [[noreturn]] void fail(const std::string& pointer, const std::string& what) const {
-    throw Error(where_ + ": " + pointer, what);
-  }
-  double number(const json& v, const std::string& pointer) const {
-    if (!v.is_number()) fail(pointer, "must be a number, got " + describe(v));
-    return v.get<double>();
-  }
-  double positive(const std::string& key) const {
-    const double d = number(get(key), at(key));
-    if (!(d > 0)) fail(at(key), fmt::format("must be > 0, got {} mm", d));
-    return d;
-  }
+  using JsonFields::JsonFields;
   /// [a, b] of numbers; `positive` = each > 0.
   std::array<double, 2> pair(const std::string& key, bool positive) const {
     const json& v = get(key);
-    if (!v.is_array() || v.size() != 2) fail(at(key), "must be an array of two numbers, got " + describe(v));
+    if (!v.is_array() || v.size() != 2) fail(at(key), "must be an array of two numbers, got " + describe_json(v));
     std::array<double, 2> out{};
     for (std::size_t i = 0; i < 2; ++i) {
-      out[i] = number(v[i], at(key) + "/" + std::to_string(i));
+      out[i] = number_value(v[i], at(key) + "/" + std::to_string(i));
       if (positive && !(out[i] > 0))
         fail(at(key) + "/" + std::to_string(i), fmt::format("must be > 0, got {} mm", out[i]));
     }
@@ -88,23 +44,14 @@ class Fields {
     if (v.is_number()) {
       out.fill(v.get<double>());
     } else if (v.is_array() && v.size() == 3) {
-      for (std::size_t i = 0; i < 3; ++i) out[i] = number(v[i], at(key) + "/" + std::to_string(i));
+      for (std::size_t i = 0; i < 3; ++i) out[i] = number_value(v[i], at(key) + "/" + std::to_string(i));
     } else {
-      fail(at(key), "must be a number or an array [r, g, b], got " + describe(v));
+      fail(at(key), "must be a number or an array [r, g, b], got " + describe_json(v));
     }
     for (double c : out)
       if (!(c >= 0)) fail(at(key), fmt::format("must be >= 0 (linear), got {}", c));
     return out;
   }
-  std::string text(const std::string& key) const {
-    const json& v = get(key);
-    if (!v.is_string()) fail(at(key), "must be a string (a PNG file), got " + describe(v));
-    return v.get<std::string>();
-  }
-
- private:
-  const json& object_;
-  std::string where_, pointer_;
 };
 
 }  // namespace
@@ -114,15 +61,7 @@ bool is_scene_file(const std::string& name) {
 }
 
 Scene parse_scene_file(const std::string& text, const std::string& where, const std::string& directory) {
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::exception& e) {
-    std::string what = e.what();
-    const auto bracket = what.find("] ");
-    if (bracket != std::string::npos) what = what.substr(bracket + 2);
-    throw Error(where, "invalid JSON: " + what);
-  }
+  const json doc = parse_json<json>(text, where);
   const Fields top(doc, where, "", {"planes", "lights"});
   Scene scene;
   std::map<std::string, int> texture_of;  // a file used by several planes is read once
@@ -130,7 +69,7 @@ Scene parse_scene_file(const std::string& text, const std::string& where, const 
     static const json empty = json::array();
     if (!top.has(key)) return empty;
     const json& v = top.get(key);
-    if (!v.is_array()) top.fail("/" + key, "must be an array, got " + describe(v));
+    if (!v.is_array()) top.fail("/" + key, "must be an array, got " + describe_json(v));
     return v;
   };
   for (std::size_t i = 0; i < list("planes").size(); ++i) {

@@ -34,3 +34,12 @@ TEST_CASE("decode_text: UTF-16 LE with a mark, UTF-8, ISO-8859-1", "[text]") {
   // A surrogate pair: U+1F50D.
   CHECK(decode_text(std::string("\xFF\xFE\x3D\xD8\x0D\xDD", 6)) == "\xF0\x9F\x94\x8D");
 }
+
+TEST_CASE("split_lines: lines without their line ends, numbered as the file's", "[text_encoding]") {
+  using polyopt::split_lines;
+  CHECK(split_lines("").empty());
+  CHECK(split_lines("a\nb") == std::vector<std::string>{"a", "b"});
+  CHECK(split_lines("a\r\nb\r\n") == std::vector<std::string>{"a", "b"});
+  CHECK(split_lines("\n\nc\n") == std::vector<std::string>{"", "", "c"});
+  CHECK(split_lines("x\r") == std::vector<std::string>{"x"});
+}

@@ -82,13 +82,9 @@ ImportedLens import_codev(const std::string& bytes, const std::string& where) {
   // Lengths are scaled by DIM at the end, since DIM may come after the surfaces.
   double entrance_pupil_diameter = NAN;
 
-  std::size_t line_number = 0, start = 0;
-  while (start < text.size()) {
-    std::size_t end = text.find('\n', start);
-    if (end == std::string::npos) end = text.size();
-    std::string line = text.substr(start, end - start);
-    start = end + 1;
-    ++line_number;
+  const std::vector<std::string> lines = split_lines(text);
+  for (std::size_t line_number = 1; line_number <= lines.size(); ++line_number) {
+    std::string line = lines[line_number - 1];
     if (const auto bang = line.find('!'); bang != std::string::npos) line.resize(bang);
     const std::string at = fmt::format("{}:{}", where, line_number);
     std::size_t cstart = 0;

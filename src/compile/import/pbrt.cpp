@@ -19,13 +19,9 @@ ImportedLens import_pbrt(const std::string& bytes, const std::string& where) {
   d.format = "pbrt lens table";
   d.wavelength_nm = 587.56;
   d.image_distance_given = false;
-  std::size_t line_number = 0, start = 0;
-  while (start < text.size()) {
-    std::size_t end = text.find('\n', start);
-    if (end == std::string::npos) end = text.size();
-    std::string line = text.substr(start, end - start);
-    start = end + 1;
-    ++line_number;
+  const std::vector<std::string> lines = split_lines(text);
+  for (std::size_t line_number = 1; line_number <= lines.size(); ++line_number) {
+    std::string line = lines[line_number - 1];
     if (const auto hash = line.find('#'); hash != std::string::npos) {
       if (d.name.empty() && d.surfaces.empty()) {
         const auto words = split_words(line.substr(hash + 1));

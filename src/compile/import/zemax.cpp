@@ -143,20 +143,11 @@ ImportedLens import_zemax(const std::string& bytes, const std::string& where) {
     std::vector<double> parm;
   };
   std::vector<Raw> raw;
-  std::size_t line_number = 0;
-  std::size_t start = 0;
-  while (start <= text.size()) {
-    std::size_t end = text.find('\n', start);
-    if (end == std::string::npos) end = text.size();
-    std::string line = text.substr(start, end - start);
-    start = end + 1;
-    ++line_number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
+  const std::vector<std::string> lines = split_lines(text);
+  for (std::size_t line_number = 1; line_number <= lines.size(); ++line_number) {
+    const std::string& line = lines[line_number - 1];
     const auto words = split_words(line);
-    if (words.empty()) {
-      if (end == text.size()) break;
-      continue;
-    }
+    if (words.empty()) continue;
     const std::string at = fmt::format("{}:{}", where, line_number);
     const std::string key = upper(words[0]);
     auto number = [&](std::size_t k) -> double {
