@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -1157,10 +1158,10 @@ TEST_CASE("validate reports JSON and fails a limit it cannot meet", "[cli][pocl]
   INFO(r.err);
   REQUIRE(r.status == 0);
   const nlohmann::json j = nlohmann::json::parse(r.out);
-  for (const char* key : {"lens", "degree", "variables", "precision", "device", "rays", "valid_exact", "valid_poly",
-                          "vignetting_agreement", "rms_position_error_um", "max_position_error_um", "terms",
-                          "field_points", "dropped_field_points", "dropped_field_fractions", "pupil_rays",
-                          "dropped_pupil_rays"})
+  for (const char* key :
+       {"lens", "degree", "variables", "precision", "device", "rays", "valid_exact", "valid_poly",
+        "vignetting_agreement", "rms_position_error_um", "max_position_error_um", "terms", "field_points",
+        "dropped_field_points", "dropped_field_fractions", "pupil_rays", "dropped_pupil_rays"})
     CHECK(j.contains(key));
   CHECK(j["degree"] == 5);
   CHECK(j["dropped_field_points"] == 0);
@@ -1250,6 +1251,24 @@ TEST_CASE("an interrupted eval leaves neither its output nor a temporary file", 
 
 // --- sample and render ------------------------------------------------------------------------
 
+/// The rows of a CSV output under `header`, each with as many fields as the header has.
+std::vector<std::vector<std::string>> csv_rows(const std::string& text, const std::string& header) {
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);
+  REQUIRE(line == header);
+  const auto columns = static_cast<std::size_t>(std::count(header.begin(), header.end(), ',') + 1);
+  std::vector<std::vector<std::string>> out;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    REQUIRE(f.size() == columns);
+    out.push_back(f);
+  }
+  return out;
+}
+
 TEST_CASE("sample: the rays found land on the sensor points through the exact lens; --exact agrees", "[cli]") {
   TempDir dir;
   dir.write("lens.json", singlet());
@@ -1258,22 +1277,8 @@ TEST_CASE("sample: the rays found land on the sensor points through the exact le
   const Run exact = polyopt(dir, "sample lens.json pts.csv --exact");
   REQUIRE(poly.status == 0);
   REQUIRE(exact.status == 0);
-  auto rows = [](const std::string& text) {
-    std::istringstream in(text);
-    std::string line;
-    std::getline(in, line);
-    REQUIRE(line == "x,y,dx,dy,weight,valid,iterations,reason");
-    std::vector<std::vector<std::string>> out;
-    while (std::getline(in, line)) {
-      std::vector<std::string> f;
-      std::stringstream ss(line);
-      for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
-      REQUIRE(f.size() == 8);
-      out.push_back(f);
-    }
-    return out;
-  };
-  const auto p = rows(poly.out), e = rows(exact.out);
+  const std::string header = "x,y,dx,dy,weight,valid,iterations,reason";
+  const auto p = csv_rows(poly.out, header), e = csv_rows(exact.out, header);
   REQUIRE(p.size() == 4);
   REQUIRE(e.size() == 4);
   for (int i = 0; i < 3; ++i) {
@@ -1300,22 +1305,8 @@ TEST_CASE("sample --from-object: light tracing lands where the exact light traci
     const Run exact = polyopt(dir, std::string("sample lens.json pts.csv --exact --from-object ") + distance);
     REQUIRE(poly.status == 0);
     REQUIRE(exact.status == 0);
-    auto rows = [](const std::string& text) {
-      std::istringstream in(text);
-      std::string line;
-      std::getline(in, line);
-      REQUIRE(line == "x,y,dx,dy,sensor_x,sensor_y,weight,valid,iterations,reason");
-      std::vector<std::vector<std::string>> out;
-      while (std::getline(in, line)) {
-        std::vector<std::string> f;
-        std::stringstream ss(line);
-        for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
-        REQUIRE(f.size() == 10);
-        out.push_back(f);
-      }
-      return out;
-    };
-    const auto p = rows(poly.out), e = rows(exact.out);
+    const std::string header = "x,y,dx,dy,sensor_x,sensor_y,weight,valid,iterations,reason";
+    const auto p = csv_rows(poly.out, header), e = csv_rows(exact.out, header);
     REQUIRE(p.size() == 3);
     REQUIRE(e.size() == 3);
     for (int i = 0; i < 3; ++i) {
