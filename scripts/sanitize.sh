@@ -24,4 +24,12 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:check
 # configured degree, minutes of Eigen at -O1 with its assertions on: the Release run covers it.
 # The CUDA check (cuda_check) runs no polyopt code beyond what the unit tests do, and the CUDA
 # runtime is not ASan-clean (it wants protect_shadow_gap=0): it runs in the Release suite only.
-cd build-asan && ctest --output-on-failure -E "corpus_fit|cuda_check"
+cd build-asan
+ctest --output-on-failure -E "corpus_fit|cuda_check|^pocl$"
+# The PoCL group runs with leak checking off. At exit LeakSanitizer stops every thread to scan
+# memory, and its tracer intermittently crashes on PoCL's worker threads ("Tracer caught signal
+# 11", "LeakSanitizer has encountered a fatal error") after every test has passed: a sanitizer
+# failure, not a leak. ASan and UBSan still check every access there, and the OpenCL host code's
+# leaks are still checked by the cli group, whose polyopt processes compile, validate and render
+# through PoCL with leak checking on.
+ASAN_OPTIONS="${ASAN_OPTIONS/detect_leaks=1/detect_leaks=0}" ctest --output-on-failure -R "^pocl$"
