@@ -20,8 +20,10 @@
 #include "optics/agf_catalog.h"
 #include "optics/ghost.h"
 #include "optics/tracer.h"
+#include "../optics/surface_builder.h"
 
 using namespace polyopt;
+using namespace polyopt::test;
 
 namespace {
 
@@ -31,47 +33,16 @@ OpenCLContext& device() {
   return *context;
 }
 
-Surface make_surface(double radius, double thickness, double semi_diameter,
-                     const OpticalMaterial& material = OpticalMaterial()) {
-  Surface s;
-  s.radius = radius;
-  s.thickness = thickness;
-  s.semi_diameter = semi_diameter;
-  s.material = material;
-  return s;
-}
-
-Surface with_conic(Surface s, double conic, std::vector<double> aspheric = {}) {
-  s.conic = conic;
-  s.aspheric = std::move(aspheric);
-  return s;
-}
-
-Surface as_mirror(Surface s) {
-  s.reflect = true;
-  return s;
-}
-
-Surface as_stop(Surface s) {
-  s.stop = true;
-  return s;
-}
-
-Surface with_profile(Surface s, Profile profile) {
-  s.profile = profile;
-  return s;
-}
-
 // An aperture stop, then a cemented doublet of spheres and a flat.
 Lens doublet() {
   Lens lens;
   lens.name = "doublet";
-  lens.surfaces = {as_stop(make_surface(0, 4, 7)),
-                   make_surface(40, 6, 12, OpticalMaterial::from_abbe(1.5168, 64.17)),
-                   make_surface(-30, 2, 12, OpticalMaterial::from_abbe(1.6727, 32.2)),
-                   make_surface(-120, 3, 12),
-                   make_surface(0, 2, 7.8, OpticalMaterial::constant(1.52)),
-                   make_surface(0, 40, 7.6)};
+  lens.surfaces = {as_stop(surface(0, 4, 7)),
+                   surface(40, 6, 12, OpticalMaterial::from_abbe(1.5168, 64.17)),
+                   surface(-30, 2, 12, OpticalMaterial::from_abbe(1.6727, 32.2)),
+                   surface(-120, 3, 12),
+                   surface(0, 2, 7.8, OpticalMaterial::constant(1.52)),
+                   surface(0, 40, 7.6)};
   return lens;
 }
 
@@ -79,10 +50,10 @@ Lens doublet() {
 Lens aspheres() {
   Lens lens;
   lens.name = "aspheres";
-  lens.surfaces = {with_conic(make_surface(25, 8, 12, OpticalMaterial::constant(1.7)), -0.8),
-                   with_conic(make_surface(-60, 3, 12), 2.0, {2e-5, -3e-8, 1e-11}),
-                   with_conic(make_surface(0, 2.5, 12, OpticalMaterial::from_abbe(1.5891, 61.2)), 0.0, {1e-4, -2e-7}),
-                   with_conic(make_surface(-80, 35, 12), -1.5, {-4e-6, 0, 5e-12, 0, 0, 0, 0, 1e-24})};
+  lens.surfaces = {with_conic(surface(25, 8, 12, OpticalMaterial::constant(1.7)), -0.8),
+                   with_conic(surface(-60, 3, 12), 2.0, {2e-5, -3e-8, 1e-11}),
+                   with_conic(surface(0, 2.5, 12, OpticalMaterial::from_abbe(1.5891, 61.2)), 0.0, {1e-4, -2e-7}),
+                   with_conic(surface(-80, 35, 12), -1.5, {-4e-6, 0, 5e-12, 0, 0, 0, 0, 1e-24})};
   return lens;
 }
 
@@ -91,11 +62,10 @@ Lens cylinders() {
   Lens lens;
   lens.name = "cylinders";
   lens.surfaces = {
-      with_profile(make_surface(30, 5, 15, OpticalMaterial::constant(1.6)), Profile::cylindrical_x),
-      make_surface(0, 5, 15),
-      with_profile(with_conic(make_surface(-40, 5, 15, OpticalMaterial::from_abbe(1.72, 29.5)), -0.5, {3e-6, 1e-9}),
+      with_profile(surface(30, 5, 15, OpticalMaterial::constant(1.6)), Profile::cylindrical_x), surface(0, 5, 15),
+      with_profile(with_conic(surface(-40, 5, 15, OpticalMaterial::from_abbe(1.72, 29.5)), -0.5, {3e-6, 1e-9}),
                    Profile::cylindrical_y),
-      make_surface(0, 40, 15)};
+      surface(0, 40, 15)};
   return lens;
 }
 
@@ -104,9 +74,9 @@ Lens cylinders() {
 Lens cassegrain() {
   Lens lens;
   lens.name = "cassegrain";
-  lens.surfaces = {as_mirror(with_conic(make_surface(-400, -150, 50), -1.0)),
-                   as_mirror(with_conic(make_surface(-150, 180, 20), -4.0, {1e-8})),
-                   make_surface(0, 3, 20, OpticalMaterial::from_abbe(1.5168, 64.17)), make_surface(-500, 40, 20)};
+  lens.surfaces = {as_mirror(with_conic(surface(-400, -150, 50), -1.0)),
+                   as_mirror(with_conic(surface(-150, 180, 20), -4.0, {1e-8})),
+                   surface(0, 3, 20, OpticalMaterial::from_abbe(1.5168, 64.17)), surface(-500, 40, 20)};
   return lens;
 }
 
@@ -115,7 +85,7 @@ Lens cassegrain() {
 Lens half_ball() {
   Lens lens;
   lens.name = "half ball";
-  lens.surfaces = {make_surface(0, 10, 30, OpticalMaterial::constant(1.5)), make_surface(-12, 20, 30)};
+  lens.surfaces = {surface(0, 10, 30, OpticalMaterial::constant(1.5)), surface(-12, 20, 30)};
   return lens;
 }
 
@@ -533,7 +503,7 @@ TEST_CASE("the stop is tested on the plane at its vertex, even when it has a rad
   // conventions.md: "The aperture stop is a plane at its vertex". On the plane this ray is at
   // y = 4.9 inside the 5 mm stop; on the R = 10 sphere it would be at y = 5.3, outside.
   Lens lens;
-  lens.surfaces = {as_stop(make_surface(10, 5, 5)), make_surface(0, 10, 20)};
+  lens.surfaces = {as_stop(surface(10, 5, 5)), surface(0, 10, 20)};
   RayIn ray;
   ray.y = 4.9;
   ray.dy = 0.3;
@@ -548,7 +518,7 @@ TEST_CASE("the stop is tested on the plane at its vertex, even when it has a rad
 TEST_CASE("analytic checks of the device tracer", "[pocl]") {
   SECTION("a parabolic mirror focuses parallel rays exactly at R/2, also through Newton") {
     Lens lens;
-    lens.surfaces = {as_mirror(with_conic(make_surface(-200, -100, 50), -1.0))};
+    lens.surfaces = {as_mirror(with_conic(surface(-200, -100, 50), -1.0))};
     std::vector<RayIn> rays(3);
     rays[0].x = 30;
     rays[1].y = -45;
@@ -566,7 +536,7 @@ TEST_CASE("analytic checks of the device tracer", "[pocl]") {
   SECTION("a tilted ray through a flat plate is displaced by t tan(theta')") {
     const double n = 1.5, t = 10, dx = 0.3;
     Lens lens;
-    lens.surfaces = {make_surface(0, t, 20, OpticalMaterial::constant(n)), make_surface(0, 0, 20)};
+    lens.surfaces = {surface(0, t, 20, OpticalMaterial::constant(n)), surface(0, 0, 20)};
     RayIn ray;
     ray.x = 1;
     ray.dx = dx;

@@ -13,19 +13,12 @@
 #include "compile/compiler.h"
 #include "compile/prescription.h"
 #include "optics/tracer.h"
+#include "surface_builder.h"
 
 using namespace polyopt;
+using polyopt::test::surface;
 
 namespace {
-
-Surface surface(double radius, double thickness, double sd, OpticalMaterial m = OpticalMaterial()) {
-  Surface s;
-  s.radius = radius;
-  s.thickness = thickness;
-  s.semi_diameter = sd;
-  s.material = m;
-  return s;
-}
 
 std::vector<std::pair<int, int>> pairs(const Lens& lens) {
   std::vector<std::pair<int, int>> out;

@@ -12,21 +12,14 @@
 #include <vector>
 
 #include "optics/tracer.h"
+#include "surface_builder.h"
 
 using namespace polyopt;
+using polyopt::test::surface;
 
 namespace {
 
 const double kPi = std::acos(-1.0);
-
-Surface surface(double radius, double thickness, double sd, OpticalMaterial m = OpticalMaterial()) {
-  Surface s;
-  s.radius = radius;
-  s.thickness = thickness;
-  s.semi_diameter = sd;
-  s.material = m;
-  return s;
-}
 
 /// Textbook Fresnel power transmittances of an interface from index n1 to n2 at incidence
 /// angle theta_i (Born & Wolf 1.5.3, from the amplitude transmission coefficients):

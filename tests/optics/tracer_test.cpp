@@ -5,19 +5,10 @@
 #include <cmath>
 
 #include "optics/tracer.h"
+#include "surface_builder.h"
 
 using namespace polyopt;
-
-namespace {
-Surface surface(double radius, double thickness, double sd, OpticalMaterial m = OpticalMaterial()) {
-  Surface s;
-  s.radius = radius;
-  s.thickness = thickness;
-  s.semi_diameter = sd;
-  s.material = m;
-  return s;
-}
-}  // namespace
+using polyopt::test::surface;
 
 TEST_CASE("a plane-parallel plate shifts a tilted ray by the textbook amount", "[tracer]") {
   const double n = 1.5, t = 10;
