@@ -18,6 +18,9 @@
  *   int passes = polyopt_blob_eval(&lens, in, out, &transmittance);
  *   polyopt_blob_free(&lens);
  *
+ * A blob compiled with its ghosts (polyopt compile --ghosts) carries each two-reflection ghost as
+ * a system of its own, evaluated the same way: polyopt_blob_eval(&lens.ghosts[g].system, ...).
+ *
  * Reading never aborts and never reads outside [data, data + size): every failure returns a
  * status code and writes a one-line message. The reader decodes little-endian bytes itself, so
  * it works on hosts of either byte order; it assumes IEEE-754 doubles.
@@ -39,8 +42,8 @@
 #define POLYOPT_BLOB_DEF extern
 #endif
 
-#define POLYOPT_BLOB_VERSION 4u
-#define POLYOPT_BLOB_OLDEST_VERSION 3u /* version 3 is version 4 without obscurations: still read */
+#define POLYOPT_BLOB_VERSION 5u
+#define POLYOPT_BLOB_OLDEST_VERSION 3u /* versions 3 and 4 lack later fields and flags: still read */
 #define POLYOPT_BLOB_BYTE_ORDER_MARK 0x01020304u
 #define POLYOPT_BLOB_HEADER_SIZE 68u  /* fixed header, before the name */
 #define POLYOPT_BLOB_CHECKSUM_SIZE 8u /* FNV-1a 64 at the end */
@@ -49,6 +52,7 @@
 #define POLYOPT_BLOB_FLAG_LAMBERT 0x2u
 #define POLYOPT_BLOB_FLAG_FITTED 0x4u      /* fitted polynomials: the domain follows the apertures */
 #define POLYOPT_BLOB_FLAG_PUPIL_ANGLE 0x8u /* polynomials of the pupil and angle variables: z follows */
+#define POLYOPT_BLOB_FLAG_GHOSTS 0x10u     /* version 5: the ghost systems follow everything else */
 #define POLYOPT_BLOB_APERTURE_FLAG_STOP 0x1u
 #define POLYOPT_BLOB_APERTURE_FLAG_OBSCURED 0x2u /* version 4: the obscuration's radius follows the radius */
 #define POLYOPT_BLOB_MESSAGE_SIZE 256            /* enough for every message */
@@ -87,6 +91,8 @@ typedef struct polyopt_blob_aperture {
   double obscuration; /* mm, radius of the central opaque disc, 0 <= obscuration < radius; 0 = none */
 } polyopt_blob_aperture;
 
+struct polyopt_blob_ghost;
+
 typedef struct polyopt_blob {
   uint32_t version;
   int num_vars;              /* 4: (x, y, dx, dy); 5: (x, y, dx, dy, lambda - lambda0) */
@@ -111,8 +117,23 @@ typedef struct polyopt_blob {
    * them themselves. */
   int pupil_angle;
   double pupil_mm;
-  void* storage; /* the one allocation behind every array; see polyopt_blob_free */
+  /* The ghosts (lens flare, version 5): num_ghosts two-reflection paths, each with its own system;
+   * 0 and NULL for a blob compiled without them. */
+  uint32_t num_ghosts;
+  const struct polyopt_blob_ghost* ghosts;
+  void* storage; /* the one allocation behind the arrays of this system; see polyopt_blob_free */
 } polyopt_blob;
+
+/* One ghost: the light that reflects at surface surfaces[0] (j), then at surfaces[1] (i < j), and
+ * reaches the image; `system` maps the same input ray as the blob's own to where the ghost lands
+ * (its modulation carries the two reflectances). `intensity` is its transmittance on the axis ray,
+ * against the direct image's ~1: a renderer may skip the faint ones. A ghost's system has the
+ * blob's variable count and no ghosts of its own. */
+typedef struct polyopt_blob_ghost {
+  uint32_t surfaces[2];
+  double intensity;
+  polyopt_blob system;
+} polyopt_blob_ghost;
 
 /* Validates and decodes `size` bytes at `data` into `blob`. On failure returns a status other
  * than POLYOPT_BLOB_OK, leaves `blob` empty (safe to free) and writes a message (at most
@@ -190,6 +211,9 @@ typedef struct polyopt_blob__reader {
   int fitted;      /* the domain follows the apertures */
   int pupil_angle; /* the pupil distance follows the domain */
   uint32_t version;
+  int ghosts;               /* the ghost section follows the pupil distance */
+  uint32_t num_ghosts;      /* counted by the first pass */
+  polyopt_blob_ghost* ghost_array; /* filled by the second pass */
   int fill;
   char* message;
   size_t message_size;
@@ -316,6 +340,68 @@ static int polyopt_blob__read_poly(polyopt_blob__reader* r, const char* what, po
   return POLYOPT_BLOB_OK;
 }
 
+/* The ghost section: a u32 count, then per ghost u32 j, u32 i, f64 intensity, u64 length and a
+ * whole blob of that many bytes, its system (read, and validated, as a blob of its own). */
+static int polyopt_blob__read_ghosts(polyopt_blob__reader* r) {
+  uint32_t count = 0, g;
+  int status = polyopt_blob__read_u32(r, "the ghost count", &count);
+  if (status != POLYOPT_BLOB_OK) return status;
+  /* A ghost takes at least 24 bytes before its blob, and a blob at least 76. */
+  if (count > (r->end - r->pos) / 100)
+    return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "ghost count %lu does not fit in the remaining %lu bytes",
+                              (unsigned long)count, (unsigned long)(r->end - r->pos));
+  for (g = 0; g < count; ++g) {
+    char what[32], nested_message[POLYOPT_BLOB_MESSAGE_SIZE];
+    uint32_t j = 0, i = 0, low = 0, high = 0;
+    double intensity = 0;
+    polyopt_blob scratch;
+    polyopt_blob* system = r->fill ? &r->ghost_array[g].system : &scratch;
+    size_t length;
+    snprintf(what, sizeof what, "ghost %lu", (unsigned long)g);
+    if ((status = polyopt_blob__read_u32(r, what, &j)) != POLYOPT_BLOB_OK) return status;
+    if ((status = polyopt_blob__read_u32(r, what, &i)) != POLYOPT_BLOB_OK) return status;
+    if ((status = polyopt_blob__read_f64(r, what, &intensity)) != POLYOPT_BLOB_OK) return status;
+    if ((status = polyopt_blob__read_u32(r, what, &low)) != POLYOPT_BLOB_OK) return status;
+    if ((status = polyopt_blob__read_u32(r, what, &high)) != POLYOPT_BLOB_OK) return status;
+    if (!(i < j && j <= 0x7fffffffu))
+      return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%s: surfaces [%lu, %lu] are not j > i", what,
+                                (unsigned long)j, (unsigned long)i);
+    if (!(isfinite(intensity) && intensity >= 0))
+      return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%s: intensity %g is not finite and >= 0", what,
+                                intensity);
+    if (high != 0 || low > r->end - r->pos)
+      return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%s: length %llu does not fit in the remaining %lu bytes",
+                                what, (unsigned long long)(((uint64_t)high << 32) | low),
+                                (unsigned long)(r->end - r->pos));
+    length = low;
+    status = polyopt_blob_read(r->bytes + r->pos, length, system, nested_message, sizeof nested_message);
+    if (status != POLYOPT_BLOB_OK)
+      return polyopt_blob__fail(r, status, "%s [%lu, %lu]: %s", what, (unsigned long)j, (unsigned long)i,
+                                nested_message);
+    if (system->num_vars != r->num_vars) {
+      const int nested_vars = system->num_vars;
+      polyopt_blob_free(system);
+      return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%s [%lu, %lu]: %d variables, the blob %d", what,
+                                (unsigned long)j, (unsigned long)i, nested_vars, r->num_vars);
+    }
+    if (system->num_ghosts != 0) {
+      polyopt_blob_free(system);
+      return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%s [%lu, %lu]: has ghosts of its own", what,
+                                (unsigned long)j, (unsigned long)i);
+    }
+    if (r->fill) {
+      r->ghost_array[g].surfaces[0] = j;
+      r->ghost_array[g].surfaces[1] = i;
+      r->ghost_array[g].intensity = intensity;
+    } else {
+      polyopt_blob_free(system);
+    }
+    r->pos += length;
+  }
+  r->num_ghosts = count;
+  return POLYOPT_BLOB_OK;
+}
+
 /* The content after the fixed header: the name, the systems, the apertures. Run twice. */
 static int polyopt_blob__read_content(polyopt_blob__reader* r, polyopt_blob* blob, uint32_t num_apertures,
                                       polyopt_blob_aperture* apertures, char* name) {
@@ -402,14 +488,21 @@ static int polyopt_blob__read_content(polyopt_blob__reader* r, polyopt_blob* blo
     blob->pupil_angle = 1;
     blob->pupil_mm = z;
   }
+  if (r->ghosts && (status = polyopt_blob__read_ghosts(r)) != POLYOPT_BLOB_OK) return status;
   if (r->pos != r->end)
-    return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%lu unexpected bytes after the last aperture",
-                              (unsigned long)(r->end - r->pos));
+    return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%lu unexpected bytes after the last %s",
+                              (unsigned long)(r->end - r->pos), r->ghosts ? "ghost" : "aperture");
   return POLYOPT_BLOB_OK;
 }
 
 POLYOPT_BLOB_DEF void polyopt_blob_free(polyopt_blob* blob) {
+  uint32_t g;
   if (!blob) return;
+  if (blob->ghosts) {
+    polyopt_blob_ghost* ghosts = (polyopt_blob_ghost*)blob->ghosts; /* ours to free */
+    for (g = 0; g < blob->num_ghosts; ++g) polyopt_blob_free(&ghosts[g].system);
+    free(ghosts);
+  }
   free(blob->storage);
   memset(blob, 0, sizeof *blob);
 }
@@ -444,7 +537,7 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
   version = polyopt_blob__u32(p + 8);
   if (version < POLYOPT_BLOB_OLDEST_VERSION || version > POLYOPT_BLOB_VERSION)
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_VERSION,
-                              "blob format version %lu is not supported (this polyopt reads versions %u and %u)",
+                              "blob format version %lu is not supported (this polyopt reads versions %u to %u)",
                               (unsigned long)version, POLYOPT_BLOB_OLDEST_VERSION, POLYOPT_BLOB_VERSION);
   r.version = version;
   mark = polyopt_blob__u32(p + 12);
@@ -481,10 +574,10 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT, "degree %lu is out of range (1 to %d)",
                               (unsigned long)degree, POLYOPT_BLOB_MAX_DEGREE);
   if ((flags & ~(POLYOPT_BLOB_FLAG_REVERSE | POLYOPT_BLOB_FLAG_LAMBERT | POLYOPT_BLOB_FLAG_FITTED |
-                 POLYOPT_BLOB_FLAG_PUPIL_ANGLE)) != 0)
+                 POLYOPT_BLOB_FLAG_PUPIL_ANGLE | (version >= 5u ? POLYOPT_BLOB_FLAG_GHOSTS : 0u))) != 0)
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT,
-                              "unknown flags 0x%lx (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8)",
-                              (unsigned long)flags);
+                              "unknown flags 0x%lx (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8%s)",
+                              (unsigned long)flags, version >= 5u ? ", ghosts 0x10" : "");
   if (!(isfinite(lambda0) && lambda0 > 0))
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT, "lambda0 %g nm is not a positive finite wavelength",
                               lambda0);
@@ -503,6 +596,7 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
   r.degree = (int)degree;
   r.fitted = (flags & POLYOPT_BLOB_FLAG_FITTED) != 0;
   r.pupil_angle = (flags & POLYOPT_BLOB_FLAG_PUPIL_ANGLE) != 0;
+  r.ghosts = (flags & POLYOPT_BLOB_FLAG_GHOSTS) != 0;
   r.pos = POLYOPT_BLOB_HEADER_SIZE - 4; /* the name length is the last header field */
   r.end = size - POLYOPT_BLOB_CHECKSUM_SIZE;
   r.seen = (unsigned char*)calloc((size_t)1 << (4 * num_vars - 3), 1);
@@ -525,6 +619,14 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
   storage = (unsigned char*)malloc(total);
   if (!storage)
     return polyopt_blob__fail(&r, POLYOPT_BLOB_OUT_OF_MEMORY, "out of memory (%lu bytes)", (unsigned long)total);
+  if (r.num_ghosts > 0) {
+    r.ghost_array = (polyopt_blob_ghost*)calloc(r.num_ghosts, sizeof(polyopt_blob_ghost));
+    if (!r.ghost_array) {
+      free(storage);
+      return polyopt_blob__fail(&r, POLYOPT_BLOB_OUT_OF_MEMORY, "out of memory (%lu ghosts)",
+                                (unsigned long)r.num_ghosts);
+    }
+  }
 
   /* Second pass: store. */
   memset(blob, 0, sizeof *blob);
@@ -539,6 +641,9 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
   blob->output_dir = output_dir;
   blob->num_apertures = num_apertures;
   blob->apertures = num_apertures ? (const polyopt_blob_aperture*)(void*)storage : NULL;
+  /* Set before the second pass fills them, so that polyopt_blob_free releases what it read. */
+  blob->num_ghosts = r.num_ghosts;
+  blob->ghosts = r.ghost_array;
   r.fill = 1;
   r.pos = POLYOPT_BLOB_HEADER_SIZE - 4;
   r.next_coefficient = (double*)(void*)(storage + coefficient_offset);

@@ -1,5 +1,5 @@
 // polyopt compile: a lens into NAME.poly and the generated code of each --target (NAME.cl,
-// NAME.cuh, NAME.h and NAME.c), with its accuracy summary.
+// NAME.cuh, NAME.h and NAME.c), with its accuracy summary; with --ghosts, its ghosts in both.
 #include <fmt/format.h>
 
 #include <cmath>
@@ -41,7 +41,7 @@ struct CompileCommand final : Command {
     app->add_flag("--json", as_json, "Print the summary as JSON");
     app->add_flag("--ghosts", ghosts,
                   "Also compile every two-reflection ghost (reflect at surface j, then at i < j) as its own system, "
-                  "written as NAME.ghost_J_I.poly and its code");
+                  "stored in NAME.poly and emitted as PREFIX_ghost_trace");
     app->add_option("--max-ghosts", max_ghosts, "With --ghosts: keep only this many of the brightest (default all)")
         ->check(CLI::NonNegativeNumber);
     app->add_option("--min-intensity", min_intensity,
@@ -95,8 +95,8 @@ struct CompileCommand final : Command {
     CompileOptions ghost_options = flags.options();
     ghost_options.degree = c.degree;
     ghost_options.fit = c.domain.fitted;
-    const std::vector<CompiledGhost> ghost_systems =
-        ghosts ? compile_ghosts(lens, ghost_options, min_intensity, max_ghosts) : std::vector<CompiledGhost>{};
+    if (ghosts) c.ghosts = compile_ghosts(lens, ghost_options, min_intensity, max_ghosts);
+    const std::vector<CompiledGhost>& ghost_systems = c.ghosts;
     const std::string name = stem_of(lens_path);
     // Everything is generated before anything is written, so a failure leaves no file behind.
     std::vector<std::pair<std::string, std::string>> files;
@@ -109,11 +109,6 @@ struct CompileCommand final : Command {
           files.emplace_back(out_dir + "/" + stem + f.extension, f.text);
     };
     generate(c, name);
-    std::vector<std::string> ghost_stems;
-    for (const CompiledGhost& g : ghost_systems) {
-      ghost_stems.push_back(fmt::format("{}.ghost_{}_{}", name, g.path.first, g.path.second));
-      generate(g.system, ghost_stems.back());
-    }
     std::vector<std::string> written;
     for (const auto& [path, text] : files) {
       write_file_atomically(path, text);
@@ -160,10 +155,10 @@ struct CompileCommand final : Command {
         json list = json::array();
         for (std::size_t k = 0; k < ghost_systems.size(); ++k) {
           const CompiledGhost& g = ghost_systems[k];
-          list.push_back(json{{"surfaces", {g.path.first, g.path.second}},
+          list.push_back(json{{"ghost", k},
+                              {"surfaces", {g.path.first, g.path.second}},
                               {"terms", total_terms(g.system)},
-                              {"intensity", g.intensity},
-                              {"blob", out_dir + "/" + ghost_stems[k] + ".poly"}});
+                              {"intensity", g.intensity}});
         }
         j["ghosts"] = list;
       }
@@ -192,10 +187,13 @@ struct CompileCommand final : Command {
         a.rays, a.both_valid, a.all.rms_position_um, a.all.p99_position_um, a.all.max_position_um,
         a.inner.rms_position_um, a.zones[2].rms_position_um, 100 * a.vignetting_agreement);
     if (ghosts) {
-      fmt::print("  ghosts: {} compiled (reflect at j, then at i)\n", ghost_systems.size());
-      for (const CompiledGhost& g : ghost_systems)
-        fmt::print("    [{}, {}]: intensity {:.3g} on axis, {} terms\n", g.path.first, g.path.second, g.intensity,
-                   total_terms(g.system));
+      fmt::print("  ghosts: {} compiled (reflect at j, then at i), in the blob and the code as ghost 0..{}\n",
+                 ghost_systems.size(), static_cast<long>(ghost_systems.size()) - 1);
+      for (std::size_t k = 0; k < ghost_systems.size(); ++k) {
+        const CompiledGhost& g = ghost_systems[k];
+        fmt::print("    ghost {} [{}, {}]: intensity {:.3g} on axis, {} terms\n", k, g.path.first, g.path.second,
+                   g.intensity, total_terms(g.system));
+      }
     }
     std::string list;
     for (std::size_t k = 0; k < written.size(); ++k)

@@ -70,11 +70,10 @@ struct ValidateCommand final : Command {
     const ValidationReport r = validate_lens(lens, vo, context);
     const Accuracy& a = r.accuracy;
     // Each ghost: its unfolded lens compiled and checked like the lens itself.
-    std::vector<std::pair<GhostPath, ValidationReport>> ghost_reports;
+    std::vector<GhostValidation> ghost_reports;
     if (ghosts) {
       if (vo.compile.reverse) throw Error("--ghosts", "ghosts are validated object -> image only, not with --reverse");
-      for (const GhostPath& path : ghost_paths(lens))
-        ghost_reports.emplace_back(path, validate_lens(ghost_lens(lens, path), vo, context));
+      ghost_reports = validate_ghosts(lens, vo, context);
     }
     if (as_json) {
       json j = validation_json(r);

@@ -135,6 +135,8 @@ struct Aperture {
   }
 };
 
+struct CompiledGhost;
+
 struct CompiledLens {
   std::string name;
   int num_vars = 4;  ///< 4, or 5 with the wavelength
@@ -158,6 +160,9 @@ struct CompiledLens {
   /// up to date by pruning, and read by the evaluation plan of the CPU evaluator and every
   /// emitter. Code that edits the polynomials must reset it (or set it to the edited form).
   std::optional<SymmetricForm> symmetric;
+  /// The lens's two-reflection ghosts (compile --ghosts), each a system of the same variables
+  /// without ghosts of its own; stored in the blob (version 5) and emitted as PREFIX_ghost_trace.
+  std::vector<CompiledGhost> ghosts;
   ParaxialData paraxial;       ///< at lambda0 (not stored in the blob)
   double compile_seconds = 0;  ///< not stored in the blob
   FitSummary fit;              ///< not stored in the blob

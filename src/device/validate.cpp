@@ -9,12 +9,12 @@ namespace polyopt {
 
 std::vector<TraceResult> trace_polynomial_device(OpenCLContext& device, const CompiledLens& compiled,
                                                  const std::vector<RayIn>& rays, bool double_precision,
-                                                 DeviceTimings* timings) {
+                                                 DeviceTimings* timings, int ghost) {
   EmitOptions eo;
   eo.prefix = "lens";
   eo.double_precision = double_precision;
   const std::string source = emit_opencl(compiled, eo);
-  Kernel kernel = device.kernel(source, "-cl-std=CL1.2", "lens_trace_rays");
+  Kernel kernel = device.kernel(source, "-cl-std=CL1.2", ghost >= 0 ? "lens_ghost_trace_rays" : "lens_trace_rays");
   DeviceTimings t;
   t.build_ms = kernel.build_ms();
   const std::size_t n = rays.size();
@@ -33,7 +33,10 @@ std::vector<TraceResult> trace_polynomial_device(OpenCLContext& device, const Co
     }
     DeviceBuffer bin = device.upload(in, &t);
     DeviceBuffer bout = device.create_buffer(6 * n * sizeof(Real), CL_MEM_WRITE_ONLY);
-    kernel.set_args(bin, bout, static_cast<cl_int>(n));
+    if (ghost >= 0)
+      kernel.set_args(static_cast<cl_int>(ghost), bin, bout, static_cast<cl_int>(n));
+    else
+      kernel.set_args(bin, bout, static_cast<cl_int>(n));
     // Whole work-groups of 64 rays, so the implementation can vectorise across them (the kernel
     // ignores the work items past the last ray).
     const std::size_t group = 64, global = (n + group - 1) / group * group;
@@ -62,9 +65,13 @@ std::vector<TraceResult> trace_polynomial_device(OpenCLContext& device, const Co
   return out;
 }
 
-ValidationReport validate_lens(const Lens& lens, const ValidateOptions& options, OpenCLContext& device) {
+namespace {
+
+/// The report of `compiled` (the system of `lens`, or with ghost >= 0 of `owner`'s ghost, whose
+/// unfolded lens `lens` is) against the exact kernel.
+ValidationReport validate_system(const Lens& lens, const CompiledLens& compiled, const CompiledLens& owner, int ghost,
+                                 const ValidateOptions& options, OpenCLContext& device) {
   ValidationReport report;
-  const CompiledLens compiled = compile_lens(lens, options.compile);
   report.lens = lens.name;
   report.device = device.info().to_string();
   report.degree = compiled.degree;
@@ -84,10 +91,11 @@ ValidationReport validate_lens(const Lens& lens, const ValidateOptions& options,
   const ExactReference reference = exact_reference(lens, compiled);
   const auto exact =
       trace_exact_device(device, reference.lens, set.rays, reference.options, false, &report.exact_timings);
-  const auto poly = trace_polynomial_device(device, compiled, set.rays, options.double_precision, &report.poly_timings);
+  const auto poly =
+      trace_polynomial_device(device, owner, set.rays, options.double_precision, &report.poly_timings, ghost);
   report.accuracy = compare_results(exact, poly, set.field);
   if (!options.double_precision) {
-    const auto poly_double = trace_polynomial_device(device, compiled, set.rays, true);
+    const auto poly_double = trace_polynomial_device(device, owner, set.rays, true, nullptr, ghost);
     report.float_vs_double_max_um = 0;
     for (std::size_t i = 0; i < poly.size(); ++i)
       if (poly[i].valid() && poly_double[i].valid())
@@ -96,6 +104,30 @@ ValidationReport validate_lens(const Lens& lens, const ValidateOptions& options,
                      1000.0 * std::hypot(poly[i].x - poly_double[i].x, poly[i].y - poly_double[i].y));
   }
   return report;
+}
+
+}  // namespace
+
+ValidationReport validate_lens(const Lens& lens, const ValidateOptions& options, OpenCLContext& device) {
+  const CompiledLens compiled = compile_lens(lens, options.compile);
+  return validate_system(lens, compiled, compiled, -1, options, device);
+}
+
+std::vector<GhostValidation> validate_ghosts(const Lens& lens, const ValidateOptions& options, OpenCLContext& device) {
+  // The main system is not checked here (validate_lens does): a first-order one keeps the
+  // program small, since only its ghosts are run.
+  CompileOptions main_options = options.compile;
+  main_options.degree = 1;
+  main_options.fit = false;
+  CompiledLens owner = compile_lens(lens, main_options);
+  owner.ghosts = compile_ghosts(lens, options.compile);
+  std::vector<GhostValidation> out;
+  for (std::size_t g = 0; g < owner.ghosts.size(); ++g) {
+    const CompiledGhost& ghost = owner.ghosts[g];
+    out.push_back({ghost.path, validate_system(ghost_lens(lens, ghost.path), ghost.system, owner, static_cast<int>(g),
+                                               options, device)});
+  }
+  return out;
 }
 
 }  // namespace polyopt

@@ -38,9 +38,22 @@ struct ValidationReport {
 /// Compiles `lens`, builds the standard rays, runs both kernels on `device`, compares.
 ValidationReport validate_lens(const Lens& lens, const ValidateOptions& options, OpenCLContext& device);
 
-/// Runs the generated kernel of `compiled` over `rays` on `device`.
+/// One ghost's report: its path and its system checked as validate_lens checks a lens.
+struct GhostValidation {
+  GhostPath path;
+  ValidationReport report;
+};
+
+/// Compiles every ghost of `lens` (compile_ghosts) into one lens, as compile --ghosts does, and
+/// checks each through PREFIX_ghost_trace_rays of that lens's one program (one build per
+/// precision for all ghosts) against the exact kernel following the ghost's path, on the standard
+/// rays of the ghost's unfolded lens.
+std::vector<GhostValidation> validate_ghosts(const Lens& lens, const ValidateOptions& options, OpenCLContext& device);
+
+/// Runs the generated kernel of `compiled` over `rays` on `device`: PREFIX_trace_rays, or with
+/// ghost >= 0 PREFIX_ghost_trace_rays for that ghost of compiled.ghosts.
 std::vector<TraceResult> trace_polynomial_device(OpenCLContext& device, const CompiledLens& compiled,
                                                  const std::vector<RayIn>& rays, bool double_precision,
-                                                 DeviceTimings* timings = nullptr);
+                                                 DeviceTimings* timings = nullptr, int ghost = -1);
 
 }  // namespace polyopt

@@ -134,6 +134,20 @@ void check_storable(const CompiledLens& lens, const std::string& where) {
     check_poly(ap.x, lens, fmt::format("aperture {} x", a), where);
     check_poly(ap.y, lens, fmt::format("aperture {} y", a), where);
   }
+  if (lens.ghosts.size() > std::numeric_limits<std::uint32_t>::max())
+    throw Error(where, fmt::format("{} ghosts are more than a blob can hold", lens.ghosts.size()));
+  for (std::size_t g = 0; g < lens.ghosts.size(); ++g) {
+    const CompiledGhost& ghost = lens.ghosts[g];
+    const std::string what = fmt::format("ghost {} [{}, {}]", g, ghost.path.first, ghost.path.second);
+    if (!(0 <= ghost.path.second && ghost.path.second < ghost.path.first))
+      throw Error(where, fmt::format("{}: surfaces are not j > i >= 0", what));
+    if (!(std::isfinite(ghost.intensity) && ghost.intensity >= 0))
+      throw Error(where, fmt::format("{}: intensity {} is not finite and >= 0", what, ghost.intensity));
+    if (!ghost.system.ghosts.empty()) throw Error(where, fmt::format("{}: has ghosts of its own", what));
+    if (ghost.system.num_vars != lens.num_vars)
+      throw Error(where, fmt::format("{}: {} variables, the lens {}", what, ghost.system.num_vars, lens.num_vars));
+    check_storable(ghost.system, where + ", " + what);
+  }
 }
 
 std::string write_blob(const CompiledLens& lens) {
@@ -148,7 +162,8 @@ std::string write_blob(const CompiledLens& lens) {
   w.u32(static_cast<std::uint32_t>(lens.degree));
   w.u32((lens.reverse ? POLYOPT_BLOB_FLAG_REVERSE : 0u) | (lens.lambert ? POLYOPT_BLOB_FLAG_LAMBERT : 0u) |
         (lens.domain.fitted ? POLYOPT_BLOB_FLAG_FITTED : 0u) |
-        (lens.input.pupil_angle ? POLYOPT_BLOB_FLAG_PUPIL_ANGLE : 0u));
+        (lens.input.pupil_angle ? POLYOPT_BLOB_FLAG_PUPIL_ANGLE : 0u) |
+        (lens.ghosts.empty() ? 0u : POLYOPT_BLOB_FLAG_GHOSTS));
   w.u32(static_cast<std::uint32_t>(lens.apertures.size()));
   w.f64(lens.wavelength_nm);
   w.f64(lens.image_distance_mm);
@@ -171,6 +186,18 @@ std::string write_blob(const CompiledLens& lens) {
     for (int v = 0; v < lens.num_vars; ++v) w.f64(lens.domain.hi[v]);
   }
   if (lens.input.pupil_angle) w.f64(lens.input.pupil_mm);
+  // Each ghost as a whole blob of its own, so that one reader validates both.
+  if (!lens.ghosts.empty()) {
+    w.u32(static_cast<std::uint32_t>(lens.ghosts.size()));
+    for (const CompiledGhost& g : lens.ghosts) {
+      const std::string system = write_blob(g.system);
+      w.u32(static_cast<std::uint32_t>(g.path.first));
+      w.u32(static_cast<std::uint32_t>(g.path.second));
+      w.f64(g.intensity);
+      w.u64(system.size());
+      w.bytes(system.data(), system.size());
+    }
+  }
 
   // The length covers the checksum too; the checksum covers everything before it.
   std::string& out = w.str();
@@ -180,13 +207,9 @@ std::string write_blob(const CompiledLens& lens) {
   return std::move(out);
 }
 
-CompiledLens read_blob(const std::string& bytes, const std::string& where) {
-  polyopt_blob blob;
-  char message[POLYOPT_BLOB_MESSAGE_SIZE];
-  if (polyopt_blob_read(bytes.data(), bytes.size(), &blob, message, sizeof message) != POLYOPT_BLOB_OK)
-    throw Error(where, message);
-  const std::unique_ptr<polyopt_blob, void (*)(polyopt_blob*)> release(&blob, polyopt_blob_free);
+namespace {
 
+CompiledLens from_blob(const polyopt_blob& blob) {
   CompiledLens lens;
   lens.name = blob.name;
   lens.num_vars = blob.num_vars;
@@ -219,7 +242,26 @@ CompiledLens read_blob(const std::string& bytes, const std::string& where) {
   lens.input.pupil_angle = blob.pupil_angle != 0;
   lens.input.pupil_mm = blob.pupil_mm;
   lens.symmetric = find_symmetric_form(lens);  // not stored: recovered once on loading
+  for (std::uint32_t g = 0; g < blob.num_ghosts; ++g) {
+    const polyopt_blob_ghost& in = blob.ghosts[g];
+    CompiledGhost ghost;
+    ghost.path = {static_cast<int>(in.surfaces[0]), static_cast<int>(in.surfaces[1])};
+    ghost.intensity = in.intensity;
+    ghost.system = from_blob(in.system);
+    lens.ghosts.push_back(std::move(ghost));
+  }
   return lens;
+}
+
+}  // namespace
+
+CompiledLens read_blob(const std::string& bytes, const std::string& where) {
+  polyopt_blob blob;
+  char message[POLYOPT_BLOB_MESSAGE_SIZE];
+  if (polyopt_blob_read(bytes.data(), bytes.size(), &blob, message, sizeof message) != POLYOPT_BLOB_OK)
+    throw Error(where, message);
+  const std::unique_ptr<polyopt_blob, void (*)(polyopt_blob*)> release(&blob, polyopt_blob_free);
+  return from_blob(blob);
 }
 
 void save_blob(const CompiledLens& lens, const std::string& path) { write_file_atomically(path, write_blob(lens)); }

@@ -9,13 +9,14 @@
 namespace polyopt {
 
 /// The format version write_blob writes and read_blob reads.
-constexpr int kBlobFormatVersion = 4;
+constexpr int kBlobFormatVersion = 5;
 
 /// Throws Error(where, ...) unless `lens` can be stored: 4 or 5 variables, degree 1..15, every
 /// polynomial with the lens's variable count, a whole number of exponent rows, finite
 /// coefficients, exponent sums within the degree, no repeated term, a finite positive lambda0,
 /// a finite image distance, output_dir 1 or -1, apertures with a positive finite radius and an
-/// obscuration of 0 or in (0, radius), and a name without NUL bytes.
+/// obscuration of 0 or in (0, radius), a name without NUL bytes, and ghosts with j > i >= 0, a
+/// finite intensity >= 0 and a storable system of the lens's variable count without ghosts.
 void check_storable(const CompiledLens& lens, const std::string& where);
 
 /// The blob's bytes. Throws Error (check_storable) when the lens cannot be stored.

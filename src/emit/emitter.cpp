@@ -52,10 +52,21 @@ struct Generator {
   std::string p, P, R;
   Source src;
   std::string out;
+  /// Of the trace function: the target's entry qualifiers for PREFIX_trace, its helpers' for a
+  /// ghost's (which only PREFIX_ghost_trace calls).
+  const char* qualifiers;
 
   Generator(const CompiledLens& l, const EvalPlan& pl, const Spelling& s, const EmitOptions& o,
             const std::string& prefix)
-      : lens(l), plan(pl), spelling(s), options(o), p(prefix), P(upper(prefix)), R(P + "_REAL"), src(P, pl) {}
+      : lens(l),
+        plan(pl),
+        spelling(s),
+        options(o),
+        p(prefix),
+        P(upper(prefix)),
+        R(P + "_REAL"),
+        src(P, pl),
+        qualifiers(s.entry) {}
 
   void line(const std::string& s) {
     out += s;
@@ -65,17 +76,25 @@ struct Generator {
   std::string trace_signature() const {
     return fmt::format("int {}_trace(const {} in[5], {} out[4], {}* transmittance)", p, R, R, R);
   }
-  std::string batch_signature() const {
+  /// PREFIX_trace_rays, or with `ghost` PREFIX_ghost_trace_rays(int ghost, ...).
+  std::string batch_signature(bool ghost = false) const {
     const std::string space = spelling.buffer_space, restrict = restrict_pointer();
-    return fmt::format("{} {}_trace_rays({}const {}* {}rays_in, {}{}* {}rays_out, int n_rays)", spelling.batch_head, p,
-                       space, R, restrict, space, R, restrict);
+    return fmt::format("{} {}_{}trace_rays({}{}const {}* {}rays_in, {}{}* {}rays_out, int n_rays)", spelling.batch_head,
+                       p, ghost ? "ghost_" : "", ghost ? "int ghost, " : "", space, R, restrict, space, R, restrict);
+  }
+  std::string ghost_trace_signature() const {
+    return fmt::format("int {}_ghost_trace(int ghost, const {} in[5], {} out[4], {}* transmittance)", p, R, R, R);
+  }
+  std::string ghost_path_signature() const {
+    return fmt::format("int {}_ghost_path(int ghost, int surfaces[2], {}* intensity)", p, R);
   }
   std::string is_finite(const std::string& v) const { return fmt::format("{0} - {0} == {1}", v, src.literal(0.0)); }
 
   void header_comment();
   void real_type();
   void trace_function();
-  void batch_function();
+  void batch_function(bool ghost = false);
+  void ghost_functions();
 };
 
 void Generator::header_comment() {
@@ -139,6 +158,25 @@ void Generator::header_comment() {
       line(fmt::format("//   Compile the .c with the same {} as the code that includes the .h.", R));
       break;
   }
+  if (!lens.ghosts.empty()) {
+    line(fmt::format("// Ghosts (lens flare): {} two-reflection paths, each its own system of the same input ray;",
+                     lens.ghosts.size()));
+    line(fmt::format("// {}_GHOST_COUNT of them, numbered from 0:", P));
+    line(fmt::format("//   {};", ghost_trace_signature()));
+    line(fmt::format("//     as {}_trace, for the light reflected at surface j, then at i < j (its transmittance", p));
+    line("//     carries both reflectances); an unknown ghost is blocked.");
+    line(fmt::format("//   {};", ghost_path_signature()));
+    line("//     the table below: surfaces = (j, i) and the intensity on the axis ray, against the direct");
+    line("//     image's ~1, so that a renderer can skip the faint ghosts; returns 0 for an unknown ghost.");
+    line(fmt::format("//   {};", batch_signature(true)));
+    line(fmt::format("//     as {}_trace_rays, for one ghost.", p));
+    line("//   ghost  surfaces (j, i)  intensity  terms");
+    for (std::size_t g = 0; g < lens.ghosts.size(); ++g) {
+      const CompiledGhost& ghost = lens.ghosts[g];
+      line(fmt::format("//   {:5}  {:>15}  {:9.3g}  {}", g, fmt::format("{}, {}", ghost.path.first, ghost.path.second),
+                       ghost.intensity, total_terms(ghost.system)));
+    }
+  }
   line(fmt::format("// {} is {} unless defined before this {} (with {}_LITERAL(v), which makes a literal", R,
                    options.double_precision ? "double" : "float", spelling.target == Target::opencl ? "source" : "file",
                    P));
@@ -173,7 +211,7 @@ void Generator::trace_function() {
   line("}");
   line("");
 
-  line(fmt::format("{}{}{} {{", spelling.entry, *spelling.entry ? " " : "", trace_signature()));
+  line(fmt::format("{}{}{} {{", qualifiers, *qualifiers ? " " : "", trace_signature()));
   // A fit in the pupil and angle variables (InputVariables) checks the ray as given, then
   // changes to them: the polynomials below are functions of x, y, dx, dy.
   const bool changed = plan.input.pupil_angle;
@@ -298,25 +336,75 @@ void Generator::trace_function() {
   line("");
 }
 
-void Generator::batch_function() {
+void Generator::batch_function(bool ghost) {
   const bool loops = spelling.target == Target::c;
   const std::string in = loops ? "    " : "  ";  // the body's indent: inside the loop in C
   line(fmt::format(
-      "// One {} per ray: 5 reals in (x, y, dx, dy, lambda_nm), 6 out (x, y, dx, dy, transmittance, valid).",
+      "// One {} per ray: 5 reals in (x, y, dx, dy, lambda_nm), 6 out (x, y, dx, dy, transmittance, valid){}.",
       spelling.target == Target::opencl ? "work item"
       : loops                           ? "iteration"
-                                        : "thread"));
-  line(batch_signature() + " {");
+                                        : "thread",
+      ghost ? ", through one ghost" : ""));
+  line(batch_signature(ghost) + " {");
   line(spelling.batch_index);
   line(fmt::format("{}{} in[5], out[4], transmittance;", in, R));
   line(fmt::format("{}for (int k = 0; k < 5; ++k) in[k] = rays_in[5 * i + k];", in));
-  line(fmt::format("{}const int valid = {}_trace(in, out, &transmittance);", in, p));
+  if (ghost)
+    line(fmt::format("{}const int valid = {}_ghost_trace(ghost, in, out, &transmittance);", in, p));
+  else
+    line(fmt::format("{}const int valid = {}_trace(in, out, &transmittance);", in, p));
   line(fmt::format("{}{}{}* o = rays_out + 6 * i;", in, spelling.buffer_space, R));
   line(fmt::format("{}for (int k = 0; k < 4; ++k) o[k] = out[k];", in));
   line(fmt::format("{}o[4] = transmittance;", in));
   line(fmt::format("{}o[5] = valid ? {} : {};", in, src.literal(1.0), src.literal(0.0)));
   if (*spelling.batch_close) line(spelling.batch_close);
   line("}");
+}
+
+void Generator::ghost_functions() {
+  // Each ghost's trace, generated as PREFIX_trace is from its own plan, under its own name.
+  for (const CompiledGhost& ghost : lens.ghosts) {
+    const EvalPlan ghost_plan = make_eval_plan(ghost.system, options.use_symmetry);
+    Generator g(ghost.system, ghost_plan, spelling, options, p);
+    g.p = fmt::format("{}_ghost_{}_{}", p, ghost.path.first, ghost.path.second);
+    g.P = P;
+    g.R = R;
+    g.qualifiers = spelling.helper;
+    g.line(fmt::format("// The ghost reflected at surface {}, then at surface {}: degree {}, {} monomial products.",
+                       ghost.path.first, ghost.path.second, ghost.system.degree, ghost_plan.num_products()));
+    g.trace_function();
+    out += g.out;
+  }
+  line("// The ghosts' paths (reflected at surfaces[0] = j, then at surfaces[1] = i) and intensities on the");
+  line("// axis ray, against the direct image's ~1.");
+  line(fmt::format("{}{}{} {{", spelling.entry, *spelling.entry ? " " : "", ghost_path_signature()));
+  line("  switch (ghost) {");
+  for (std::size_t g = 0; g < lens.ghosts.size(); ++g) {
+    const CompiledGhost& ghost = lens.ghosts[g];
+    line(fmt::format("    case {}: surfaces[0] = {}; surfaces[1] = {}; *intensity = {}; return 1;", g, ghost.path.first,
+                     ghost.path.second, src.literal(ghost.intensity)));
+  }
+  line("  }");
+  line("  return 0;");
+  line("}");
+  line("");
+  line("// One ghost's trace, by its number.");
+  line(fmt::format("{}{}{} {{", spelling.entry, *spelling.entry ? " " : "", ghost_trace_signature()));
+  line("  switch (ghost) {");
+  for (std::size_t g = 0; g < lens.ghosts.size(); ++g)
+    line(fmt::format("    case {}: return {}_ghost_{}_{}_trace(in, out, transmittance);", g, p,
+                     lens.ghosts[g].path.first, lens.ghosts[g].path.second));
+  line("  }");
+  line(fmt::format("  return {}_blocked(out, transmittance);", p));
+  line("}");
+  line("");
+  batch_function(true);
+}
+
+/// `#define PU_GHOST_COUNT K`, for a lens with ghosts.
+std::string ghost_count_macro(const CompiledLens& lens, const std::string& P) {
+  if (lens.ghosts.empty()) return "";
+  return fmt::format("#define {}_GHOST_COUNT {}\n", P, lens.ghosts.size());
 }
 
 }  // namespace
@@ -354,18 +442,22 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
   switch (target) {
     case Target::opencl:
       g.real_type();
+      g.out += ghost_count_macro(lens, g.P);
       g.line("");
       g.trace_function();
       g.batch_function();
+      if (!lens.ghosts.empty()) g.ghost_functions();
       return {{".cl", g.out + emit_sampling(lens, spelling, prefix, g.P)}};
     case Target::cuda:
       g.line("#pragma once");
       g.line("#include <math.h>");
       g.line("");
       g.real_type();
+      g.out += ghost_count_macro(lens, g.P);
       g.line("");
       g.trace_function();
       g.batch_function();
+      if (!lens.ghosts.empty()) g.ghost_functions();
       return {{".cuh", g.out + emit_sampling(lens, spelling, prefix, g.P)}};
     case Target::c: {
       // The header: the types and declarations; the source: the same code as the other targets.
@@ -375,6 +467,7 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.line(fmt::format("#define {}", guard));
       g.line("");
       g.real_type();
+      g.out += ghost_count_macro(lens, g.P);
       g.line(fmt::format("#ifndef {}_RESTRICT", g.P));
       g.line("#ifdef __cplusplus");
       g.line(fmt::format("#define {}_RESTRICT __restrict", g.P));
@@ -388,6 +481,11 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.line("#endif");
       g.line(g.trace_signature() + ";");
       g.line(g.batch_signature() + ";");
+      if (!lens.ghosts.empty()) {
+        g.line(g.ghost_trace_signature() + ";");
+        g.line(g.ghost_path_signature() + ";");
+        g.line(g.batch_signature(true) + ";");
+      }
       g.out += sampling_declarations(lens, spelling, prefix, g.P);
       g.line("#ifdef __cplusplus");
       g.line("}");
@@ -404,6 +502,7 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.line("");
       g.trace_function();
       g.batch_function();
+      if (!lens.ghosts.empty()) g.ghost_functions();
       return {header, {".c", g.out + emit_sampling(lens, spelling, prefix, g.P)}};
     }
   }

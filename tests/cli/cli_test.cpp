@@ -517,10 +517,10 @@ std::vector<BadInput> bad_inputs() {
        1,
        error_line("lens.poly: checksum mismatch (the file is damaged)")},
       {"blob of another version",
-       {{"lens.poly", patched(blob, 8, 5)}, {"rays.csv", kRays}},
+       {{"lens.poly", patched(blob, 8, 6)}, {"rays.csv", kRays}},
        eval_blob,
        1,
-       error_line("lens.poly: blob format version 5 is not supported (this polyopt reads versions 3 and 4)")},
+       error_line("lens.poly: blob format version 6 is not supported (this polyopt reads versions 3 to 5)")},
       {"not a blob",
        {{"lens.poly", "hello, world\n"}, {"rays.csv", kRays}},
        eval_blob,
@@ -1175,7 +1175,8 @@ TEST_CASE("validate reports JSON and fails a limit it cannot meet", "[cli][pocl]
                                 source_path("lenses/singlet.json"), j["rms_position_error_um"].get<double>()));
 }
 
-TEST_CASE("compile --ghosts writes one system per ghost and lists them; validate --ghosts checks each", "[cli][pocl]") {
+TEST_CASE("compile --ghosts stores every ghost in the blob and lists them; validate --ghosts checks each",
+          "[cli][pocl]") {
   TempDir dir;
   const std::string lens = shell_quote(source_path("lenses/singlet.json"));
   const Run r = polyopt(dir, "compile " + lens + " --ghosts --json --degree 3");
@@ -1185,13 +1186,20 @@ TEST_CASE("compile --ghosts writes one system per ghost and lists them; validate
   const Lens singlet_lens = load_lens(source_path("lenses/singlet.json"));
   const auto paths = ghost_paths(singlet_lens);
   REQUIRE(j["ghosts"].size() == paths.size());
+  // The blob carries them, in the listed order, with the listed intensities.
+  const CompiledLens blob = load_blob(dir / "singlet.poly");
+  REQUIRE(blob.ghosts.size() == paths.size());
   for (std::size_t k = 0; k < paths.size(); ++k) {
     const nlohmann::json& g = j["ghosts"][k];
+    CHECK(g["ghost"] == k);
     CHECK(g["surfaces"] == nlohmann::json{paths[k].first, paths[k].second});
     CHECK(g["intensity"].get<double>() > 0);
-    CHECK(g["terms"].get<int>() > 0);
-    CHECK(std::filesystem::exists(dir / g["blob"].get<std::string>()));
+    CHECK(g["intensity"].get<double>() == blob.ghosts[k].intensity);
+    CHECK(g["terms"].get<std::size_t>() == total_terms(blob.ghosts[k].system));
+    CHECK(blob.ghosts[k].path.first == paths[k].first);
+    CHECK(blob.ghosts[k].path.second == paths[k].second);
   }
+  CHECK(j["outputs"] == nlohmann::json{"./singlet.poly", "./singlet.cl"});  // no file per ghost
   const Run bad = polyopt(dir, "compile " + lens + " --max-ghosts 2");
   CHECK(bad.status == 1);
   CHECK(bad.err == "polyopt: error: --max-ghosts: needs --ghosts\n");

@@ -14,6 +14,8 @@ int polyopt_blob_c99_check(const void* data, size_t size) {
   int passes = 0;
   if (polyopt_blob_read(data, size, &blob, message, sizeof message) != POLYOPT_BLOB_OK) return -1;
   passes = polyopt_blob_eval(&blob, in, out, &transmittance);
+  if (blob.num_ghosts > 0 && blob.ghosts[0].intensity > 0)
+    passes += polyopt_blob_eval(&blob.ghosts[0].system, in, out, &transmittance);
   (void)polyopt_blob_poly_eval(&blob.main[0], blob.num_vars, in);
   (void)polyopt_blob_fnv1a64(data, size);
   polyopt_blob_free(&blob);

@@ -124,6 +124,34 @@ void require_equal(const CompiledLens& a, const CompiledLens& b) {
     CHECK(a.apertures[i].x == b.apertures[i].x);
     CHECK(a.apertures[i].y == b.apertures[i].y);
   }
+  REQUIRE(a.ghosts.size() == b.ghosts.size());
+  for (std::size_t g = 0; g < a.ghosts.size(); ++g) {
+    INFO("ghost " << g);
+    CHECK(a.ghosts[g].path.first == b.ghosts[g].path.first);
+    CHECK(a.ghosts[g].path.second == b.ghosts[g].path.second);
+    CHECK(a.ghosts[g].intensity == b.ghosts[g].intensity);
+    require_equal(a.ghosts[g].system, b.ghosts[g].system);
+  }
+}
+
+// sample_lens with two ghosts: systems of their own (the sample's polynomials, scaled so that
+// each ghost differs from the lens and from the other), as compile --ghosts stores them.
+CompiledLens lens_with_ghosts(int num_vars) {
+  CompiledLens lens = sample_lens(num_vars);
+  const int paths[2][2] = {{3, 1}, {4, 0}};
+  for (int g = 0; g < 2; ++g) {
+    CompiledGhost ghost;
+    ghost.path = {paths[g][0], paths[g][1]};
+    ghost.intensity = g == 0 ? 1.5e-3 : 2.25e-5;
+    ghost.system = sample_lens(num_vars);
+    ghost.system.name = fmt::format("ghost {}-{}", paths[g][0], paths[g][1]);
+    for (SparsePoly& p : ghost.system.main)
+      for (double& c : p.coefficients) c *= g == 0 ? -0.5 : 1.25;
+    for (double& c : ghost.system.modulation.coefficients) c *= ghost.intensity;
+    ghost.system.apertures.pop_back();  // the rim
+    lens.ghosts.push_back(std::move(ghost));
+  }
+  return lens;
 }
 
 std::string error_of(const std::string& bytes) {
@@ -142,7 +170,7 @@ bool is_frame_message(const std::string& m) {
       "lens\\.poly: (not a polyopt blob \\(bad magic\\)"
       "|truncated: expected (at least )?[0-9]+ bytes, got [0-9]+"
       "|trailing data: expected [0-9]+ bytes, got [0-9]+"
-      "|blob format version [0-9]+ is not supported \\(this polyopt reads versions 3 and 4\\)"
+      "|blob format version [0-9]+ is not supported \\(this polyopt reads versions 3 to 5\\)"
       "|unsupported byte order \\(mark 0x[0-9a-f]{8}; this polyopt reads little-endian blobs\\)"
       "|length [0-9]+ is below the smallest blob \\(76 bytes\\)"
       "|checksum mismatch \\(the file is damaged\\))");
@@ -224,7 +252,7 @@ TEST_CASE("blob: the header layout of docs/blob-format.md", "[blob]") {
   const CompiledLens lens = sample_lens(5);
   const std::string b = write_blob(lens);
   CHECK(b.compare(0, 8, std::string("POLYOPT\0", 8)) == 0);
-  CHECK(get_u32(b, 8) == 4);
+  CHECK(get_u32(b, 8) == 5);
   CHECK(b.compare(12, 4, "\x04\x03\x02\x01") == 0);
   CHECK(get_u32(b, 16) == b.size());
   CHECK(get_u32(b, 20) == 0);
@@ -271,10 +299,10 @@ TEST_CASE("blob: the frame errors have the documented texts", "[blob]") {
 
   b = good;
   put_u32(b, 8, 7);
-  CHECK(error_of(b) == "lens.poly: blob format version 7 is not supported (this polyopt reads versions 3 and 4)");
+  CHECK(error_of(b) == "lens.poly: blob format version 7 is not supported (this polyopt reads versions 3 to 5)");
   b = good;
   put_u32(b, 8, 2);
-  CHECK(error_of(b) == "lens.poly: blob format version 2 is not supported (this polyopt reads versions 3 and 4)");
+  CHECK(error_of(b) == "lens.poly: blob format version 2 is not supported (this polyopt reads versions 3 to 5)");
   b = good;
   put_u32(b, 12, 0x04030201);  // a big-endian writer
   CHECK(error_of(b) == "lens.poly: unsupported byte order (mark 0x04030201; this polyopt reads little-endian blobs)");
@@ -336,8 +364,11 @@ TEST_CASE("blob: content errors name the field and the value", "[blob]") {
   // A pupil-and-angle flag promises a distance the blob does not have.
   CHECK(patched([](std::string& b) { put_u32(b, 32, 8); }) ==
         "lens.poly: the content ends inside the pupil distance (at byte 221)");
+  CHECK(patched([](std::string& b) { put_u32(b, 32, 32); }) ==
+        "lens.poly: unknown flags 0x20 (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8, ghosts 0x10)");
+  // A ghost flag promises a ghost section the blob does not have.
   CHECK(patched([](std::string& b) { put_u32(b, 32, 16); }) ==
-        "lens.poly: unknown flags 0x10 (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8)");
+        "lens.poly: the content ends inside the ghost count (at byte " + std::to_string(good.size() - 8) + ")");
   CHECK(patched([](std::string& b) { put_u32(b, 36, 1000); }) ==
         "lens.poly: aperture count 1000 does not fit in the " + std::to_string(good.size() - 76) + " bytes of content");
   CHECK(patched([](std::string& b) { put_u32(b, 36, 2); }) ==
@@ -472,7 +503,9 @@ TEST_CASE("blob: the C header reads the blob and evaluates rays as SparsePoly do
     char message[POLYOPT_BLOB_MESSAGE_SIZE];
     REQUIRE(polyopt_blob_read(bytes.data(), bytes.size(), &blob, message, sizeof message) == POLYOPT_BLOB_OK);
     CHECK(std::string(blob.name) == lens.name);
-    CHECK(blob.version == 4);
+    CHECK(blob.version == 5);
+    CHECK(blob.num_ghosts == 0);
+    CHECK(blob.ghosts == nullptr);
     CHECK(blob.pupil_angle == (pupil_angle ? 1 : 0));
     if (pupil_angle) CHECK(blob.pupil_mm == 7.5);
     CHECK(blob.num_vars == nv);
@@ -571,8 +604,8 @@ TEST_CASE("blob: version 3, the format before obscurations, is still read", "[bl
   REQUIRE(polyopt_blob_read(old.data(), old.size(), &blob, message, sizeof message) == POLYOPT_BLOB_OK);
   CHECK(blob.version == 3);
   polyopt_blob_free(&blob);
-  // Rewritten, it is version 4 with the same content.
-  CHECK(get_u32(write_blob(read_blob(old, "lens.poly")), 8) == 4);
+  // Rewritten, it is the current version with the same content.
+  CHECK(get_u32(write_blob(read_blob(old, "lens.poly")), 8) == kBlobFormatVersion);
   // A version-3 blob cannot hold an obscuration: the flag is unknown there.
   CompiledLens obscured = lens;
   obscured.apertures[1].obscuration = 2;
@@ -736,4 +769,134 @@ TEST_CASE("blob: the C header's sample_aperture agrees with the library's", "[bl
   }
 }
 
+}  // namespace polyopt
+
+namespace polyopt {
+namespace {
+
+TEST_CASE("blob: the ghosts round-trip, and the C reader evaluates each ghost's system", "[blob]") {
+  for (int nv : {4, 5}) {
+    INFO("num_vars " << nv);
+    const CompiledLens lens = lens_with_ghosts(nv);
+    const std::string bytes = write_blob(lens);
+    CHECK(get_u32(bytes, 8) == 5);
+    CHECK((get_u32(bytes, 32) & POLYOPT_BLOB_FLAG_GHOSTS) == POLYOPT_BLOB_FLAG_GHOSTS);
+    // Each ghost is framed (j, i, intensity, length: 24 bytes) around a whole blob of its own.
+    CHECK(bytes.size() == write_blob(sample_lens(nv)).size() + 4 + 2 * 24 + write_blob(lens.ghosts[0].system).size() +
+                              write_blob(lens.ghosts[1].system).size());
+    const CompiledLens back = read_blob(bytes, "lens.poly");
+    require_equal(back, lens);
+    CHECK(write_blob(back) == bytes);
+
+    polyopt_blob blob;
+    char message[POLYOPT_BLOB_MESSAGE_SIZE];
+    REQUIRE(polyopt_blob_read(bytes.data(), bytes.size(), &blob, message, sizeof message) == POLYOPT_BLOB_OK);
+    REQUIRE(blob.num_ghosts == 2);
+    std::mt19937 rng(31 + nv);
+    std::uniform_real_distribution<double> pos(-6, 6), dir(-0.4, 0.4), lambda(420, 680);
+    for (std::uint32_t g = 0; g < 2; ++g) {
+      INFO("ghost " << g);
+      const CompiledGhost& ghost = lens.ghosts[g];
+      CHECK(blob.ghosts[g].surfaces[0] == static_cast<std::uint32_t>(ghost.path.first));
+      CHECK(blob.ghosts[g].surfaces[1] == static_cast<std::uint32_t>(ghost.path.second));
+      CHECK(blob.ghosts[g].intensity == ghost.intensity);
+      const polyopt_blob& system = blob.ghosts[g].system;
+      CHECK(std::string(system.name) == ghost.system.name);
+      CHECK(system.num_ghosts == 0);
+      CHECK(system.num_apertures == 1);
+      int passed = 0, differs = 0;
+      for (int i = 0; i < 500; ++i) {
+        const double in[5] = {pos(rng), pos(rng), dir(rng), dir(rng), lambda(rng)};
+        double ref[4], ref_t, out[4], t, main_out[4], main_t;
+        const int expected = reference_trace(ghost.system, in, ref, &ref_t);
+        REQUIRE(polyopt_blob_eval(&system, in, out, &t) == expected);
+        if (!expected) continue;
+        ++passed;
+        for (int k = 0; k < 4; ++k) CHECK(out[k] == Approx(ref[k]).epsilon(1e-14).margin(1e-14));
+        CHECK(t == Approx(ref_t).epsilon(1e-14));
+        // Not the lens's own system: the ghost lands elsewhere.
+        if (polyopt_blob_eval(&blob, in, main_out, &main_t) && std::abs(main_out[0] - out[0]) > 1e-6) ++differs;
+      }
+      CHECK(passed > 50);
+      CHECK(differs > 25);
+    }
+    polyopt_blob_free(&blob);
+    CHECK(blob.ghosts == nullptr);
+    CHECK(blob.num_ghosts == 0);
+  }
+}
+
+TEST_CASE("blob: version 4, the format before ghosts, is still read; it cannot hold ghosts", "[blob]") {
+  const CompiledLens lens = sample_lens(5);
+  std::string old = write_blob(lens);
+  CHECK(get_u32(old, 8) == 5);
+  put_u32(old, 8, 4);
+  old = reseal(old);
+  require_equal(read_blob(old, "lens.poly"), lens);
+  polyopt_blob blob;
+  char message[POLYOPT_BLOB_MESSAGE_SIZE];
+  REQUIRE(polyopt_blob_read(old.data(), old.size(), &blob, message, sizeof message) == POLYOPT_BLOB_OK);
+  CHECK(blob.version == 4);
+  CHECK(blob.num_ghosts == 0);
+  polyopt_blob_free(&blob);
+  CHECK(get_u32(write_blob(read_blob(old, "lens.poly")), 8) == 5);
+  // In version 4 the ghost flag is unknown.
+  std::string b = write_blob(lens_with_ghosts(5));
+  put_u32(b, 8, 4);
+  CHECK(error_of(reseal(b)) ==
+        "lens.poly: unknown flags 0x13 (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8)");
+}
+
+TEST_CASE("blob: ghosts that cannot be stored are refused on writing, damaged ones on reading", "[blob]") {
+  const CompiledLens good = lens_with_ghosts(4);
+  auto refused = [&](auto edit) {
+    CompiledLens lens = good;
+    edit(lens);
+    try {
+      write_blob(lens);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  CHECK(refused([](CompiledLens& l) { l.ghosts[1].path = {2, 2}; }) ==
+        "blob of Sample 50mm f/2: ghost 1 [2, 2]: surfaces are not j > i >= 0");
+  CHECK(refused([](CompiledLens& l) { l.ghosts[0].intensity = NAN; }) ==
+        "blob of Sample 50mm f/2: ghost 0 [3, 1]: intensity nan is not finite and >= 0");
+  CHECK(refused([](CompiledLens& l) { l.ghosts[0].system.ghosts.push_back(l.ghosts[1]); }) ==
+        "blob of Sample 50mm f/2: ghost 0 [3, 1]: has ghosts of its own");
+  CHECK(refused([](CompiledLens& l) { l.ghosts[1].system = sample_lens(5); }) ==
+        "blob of Sample 50mm f/2: ghost 1 [4, 0]: 5 variables, the lens 4");
+  CHECK(refused([](CompiledLens& l) { l.ghosts[1].system.degree = 0; }) ==
+        "blob of Sample 50mm f/2, ghost 1 [4, 0]: degree 0 is out of range (1 to 15)");
+  CHECK(refused([](CompiledLens&) {}) == "(no error)");
+
+  // On reading: the first ghost's frame follows the ghost count, right after the lens itself.
+  const std::string bytes = write_blob(good);
+  const std::size_t count = write_blob(sample_lens(4)).size() - 8, frame = count + 4, nested = frame + 24;
+  const std::size_t nested_size = write_blob(good.ghosts[0].system).size();
+  auto patched = [&](auto edit) {
+    std::string b = bytes;
+    edit(b);
+    return error_of(reseal(b));
+  };
+  CHECK(patched([&](std::string& b) { put_u32(b, count, 1000); }) ==
+        fmt::format("lens.poly: ghost count 1000 does not fit in the remaining {} bytes", bytes.size() - 8 - count - 4));
+  CHECK(patched([&](std::string& b) { put_u32(b, frame, 1); }) == "lens.poly: ghost 0: surfaces [1, 1] are not j > i");
+  CHECK(patched([&](std::string& b) { put_f64(b, frame + 8, -1); }) ==
+        "lens.poly: ghost 0: intensity -1 is not finite and >= 0");
+  CHECK(patched([&](std::string& b) { put_u32(b, frame + 20, 1); }) ==
+        fmt::format("lens.poly: ghost 0: length {} does not fit in the remaining {} bytes",
+                    nested_size + (std::uint64_t{1} << 32), bytes.size() - 8 - nested));
+  // The nested blob is read as a blob: its own frame and checksum.
+  CHECK(patched([&](std::string& b) { b[nested + 100] = static_cast<char>(b[nested + 100] ^ 0x40); }) ==
+        "lens.poly: ghost 0 [3, 1]: checksum mismatch (the file is damaged)");
+  CHECK(patched([&](std::string& b) { put_u32(b, frame + 16, static_cast<std::uint32_t>(nested_size - 1)); }) ==
+        fmt::format("lens.poly: ghost 0 [3, 1]: truncated: expected {} bytes, got {}", nested_size, nested_size - 1));
+  CHECK(patched([&](std::string& b) { put_u32(b, count, 1); }) ==
+        fmt::format("lens.poly: {} unexpected bytes after the last ghost", bytes.size() - 8 - nested - nested_size));
+  CHECK(patched([](std::string&) {}) == "(no error)");
+}
+
+}  // namespace
 }  // namespace polyopt

@@ -110,6 +110,11 @@ const std::vector<Emitted>& emitted_corpus() {
     out.push_back({"singlet_fit", compile_lens(load_lens(lens_dir() + "/singlet.json"), fit), {}});
     out.push_back({"anamorphic_double", compile_lens(load_lens(lens_dir() + "/anamorphic.json"), low), {}});
     out.back().options.double_precision = true;
+    // A lens with its ghosts: PREFIX_ghost_trace, its table and its batch entry in every target.
+    const Lens cooke = load_lens(lens_dir() + "/cooke_triplet.json");
+    CompiledLens with_ghosts = compile_lens(cooke, low);
+    with_ghosts.ghosts = compile_ghosts(cooke, low, 0, 4);
+    out.push_back({"cooke_ghosts", std::move(with_ghosts), {}});
     for (Emitted& e : out) e.options.prefix = e.prefix;
     return out;
   }();

@@ -511,3 +511,108 @@ TEST_CASE("opencl: rotationally symmetric lenses get the symmetric form, others 
 }
 
 }  // namespace polyopt
+
+namespace polyopt {
+namespace {
+
+TEST_CASE("opencl: each ghost through PREFIX_ghost_trace is its own system's kernel, ray for ray", "[opencl][pocl]") {
+  OpenCLContext context;
+  INFO("device: " << context.info().to_string());
+  const Lens cooke = load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/cooke_triplet.json");
+  CompileOptions o;
+  o.degree = 3;
+  CompiledLens lens = compile_lens(cooke, o);
+  lens.ghosts = compile_ghosts(cooke, o);
+  REQUIRE(lens.ghosts.size() == 15);  // six interfaces in air: 6 * 5 / 2 two-reflection paths
+  const bool dp = context.info().fp64;
+  EmitOptions options;
+  options.prefix = "lens";
+  options.double_precision = dp;
+  const std::string source = emit_opencl(lens, options);
+  CHECK(source.find("#define LENS_GHOST_COUNT 15\n") != std::string::npos);
+  // The table, read back through a kernel of our own.
+  const std::string table_kernel =
+      source +
+      "__kernel void ghost_table(__global int* surfaces, __global LENS_REAL* intensity, __global int* known) {\n"
+      "  const int g = (int)get_global_id(0) - 1;  /* from -1: one unknown ghost either side */\n"
+      "  int s[2] = {-7, -7};\n  LENS_REAL t = -1;\n"
+      "  known[g + 1] = lens_ghost_path(g, s, &t);\n"
+      "  surfaces[2 * (g + 1)] = s[0];\n  surfaces[2 * (g + 1) + 1] = s[1];\n  intensity[g + 1] = t;\n}\n";
+  const int rows = 17;
+  Kernel table = context.kernel(table_kernel, "-Werror", "ghost_table");
+  const std::size_t real_size = dp ? sizeof(double) : sizeof(float);
+  DeviceBuffer surfaces = context.create_buffer(2 * rows * sizeof(int), CL_MEM_WRITE_ONLY);
+  DeviceBuffer intensity = context.create_buffer(rows * real_size, CL_MEM_WRITE_ONLY);
+  DeviceBuffer known = context.create_buffer(rows * sizeof(int), CL_MEM_WRITE_ONLY);
+  table.set_args(surfaces, intensity, known);
+  context.run(table, rows);
+  const std::vector<int> s = context.read<int>(surfaces, 2 * rows), k = context.read<int>(known, rows);
+  std::vector<double> t(rows);
+  if (dp) {
+    t = context.read<double>(intensity, rows);
+  } else {
+    const std::vector<float> f = context.read<float>(intensity, rows);
+    t.assign(f.begin(), f.end());
+  }
+  CHECK(k.front() == 0);
+  CHECK(k.back() == 0);
+  for (std::size_t g = 0; g < lens.ghosts.size(); ++g) {
+    INFO("ghost " << g);
+    CHECK(k[g + 1] == 1);
+    CHECK(s[2 * (g + 1)] == lens.ghosts[g].path.first);
+    CHECK(s[2 * (g + 1) + 1] == lens.ghosts[g].path.second);
+    CHECK(t[g + 1] == Approx(lens.ghosts[g].intensity).epsilon(dp ? 1e-15 : 1e-7));
+  }
+
+  // Rays over the first surface at up to 20 degrees: many pass each ghost, many are blocked.
+  std::mt19937 rng(16);
+  std::uniform_real_distribution<double> pos(-12, 12), dir(-0.34, 0.34);
+  const int n = 4000;
+  std::vector<double> rays(5 * n);
+  for (int i = 0; i < n; ++i) {
+    double* r = &rays[5 * i];
+    r[0] = pos(rng), r[1] = pos(rng), r[2] = dir(rng), r[3] = dir(rng), r[4] = 550;
+  }
+  std::vector<float> rays_f(rays.begin(), rays.end());
+  DeviceBuffer in = dp ? context.upload(rays) : context.upload(rays_f);
+  DeviceBuffer out = context.create_buffer(6 * n * real_size, CL_MEM_WRITE_ONLY);
+  auto read_out = [&]() {
+    if (dp) return context.read<double>(out, 6 * n);
+    const std::vector<float> f = context.read<float>(out, 6 * n);
+    return std::vector<double>(f.begin(), f.end());
+  };
+  Kernel all = context.kernel(source, "-Werror", "lens_ghost_trace_rays");
+  for (int g = -1; g <= static_cast<int>(lens.ghosts.size()); ++g) {
+    INFO("ghost " << g);
+    all.set_args(g, in, out, n);
+    context.run(all, n);
+    const std::vector<double> got = read_out();
+    if (g < 0 || g == static_cast<int>(lens.ghosts.size())) {  // unknown: every ray blocked
+      for (int i = 0; i < n; ++i) CHECK(got[6 * i + 5] == 0.0);
+      continue;
+    }
+    // The ghost's system emitted on its own: the per-ghost kernel of the same system.
+    EmitOptions alone = options;
+    alone.prefix = "ghost";
+    Kernel own = context.kernel(emit_opencl(lens.ghosts[g].system, alone), "-Werror", "ghost_trace_rays");
+    own.set_args(in, out, n);
+    context.run(own, n);
+    const std::vector<double> expected = read_out();
+    int passed = 0, differs_from_main = 0;
+    for (int i = 0; i < n; ++i) {
+      INFO("ray " << i);
+      REQUIRE(got[6 * i + 5] == expected[6 * i + 5]);
+      if (expected[6 * i + 5] == 0.0) continue;
+      ++passed;
+      for (int c = 0; c < 5; ++c) CHECK(got[6 * i + c] == expected[6 * i + c]);
+      const TraceResult main = evaluate_compiled(lens, RayIn{rays[5 * i], rays[5 * i + 1], rays[5 * i + 2],
+                                                              rays[5 * i + 3], rays[5 * i + 4]});
+      differs_from_main += !main.valid() || std::abs(main.x - got[6 * i]) > 1e-3;
+    }
+    CHECK(passed > 20);  // some ghosts are mostly vignetted
+    CHECK(differs_from_main > passed / 2);
+  }
+}
+
+}  // namespace
+}  // namespace polyopt
