@@ -80,6 +80,7 @@ add_library(polyopt STATIC
   src/render/scene.cpp
   src/render/scene_file.cpp
   src/render/renderer.cpp
+  src/render/flare.cpp
   src/render/device_renderer.cpp
   src/plot/svg.cpp
   src/plot/axes.cpp
@@ -176,6 +177,7 @@ if(POLYOPT_BUILD_TESTS)
     tests/device/validate_test.cpp
     tests/render/image_test.cpp
     tests/render/renderer_test.cpp
+    tests/render/flare_test.cpp
     tests/render/device_renderer_test.cpp
     tests/render/scene_test.cpp
     tests/render/scene_file_test.cpp

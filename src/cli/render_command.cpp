@@ -26,7 +26,7 @@ namespace {
 
 struct RenderCommand final : Command {
   std::string input, out_png, out_pfm, scene = "chart", device;
-  bool cpu = false;
+  bool cpu = false, ghosts = false;
   std::vector<std::string> compare;
   double max_rms = NAN, fstop = NAN, exposure = 0;
   RenderOptions options;
@@ -36,7 +36,8 @@ struct RenderCommand final : Command {
     app->add_option("LENS", input, "LENS.json");
     app->add_option("--scene", scene,
                     "chart (resolution and distortion chart at the focus), "
-                    "bokeh (disc lights) or SCENE.json (textured planes, disc and point lights; docs/scenes.md)");
+                    "bokeh (disc lights), flare (two suns, in and just outside the field, with every ghost) or "
+                    "SCENE.json (textured planes, disc and point lights; docs/scenes.md)");
     app->add_option("-o,--output", out_png, "The picture, PNG (sRGB)");
     app->add_option("--raw", out_pfm, "The picture as linear floats, PFM");
     app->add_option("--width", options.width, "Pixels across (default 360)");
@@ -50,6 +51,9 @@ struct RenderCommand final : Command {
     app->add_flag("--cpu", cpu, "Render the polynomials on the CPU (the reference renderer) instead of the device");
     app->add_flag("--double", options.double_precision, "Run the device kernel in double (default float)");
     app->add_option("--threads", options.threads, "CPU threads of --cpu and --exact (default: all)");
+    app->add_flag("--ghosts", ghosts,
+                  "Add the point lights' ghosts (every two-reflection path, compiled like the lens; the "
+                  "default with --scene flare)");
     compare_option =
         app->add_option("--compare", compare, "A.pfm B.pfm: print the RMS and PSNR between two renders")->expected(2);
     app->add_option("--max-rms", max_rms, "With --compare: exit 1 when the RMS is above this");
@@ -80,7 +84,10 @@ struct RenderCommand final : Command {
     options.seed = flags.seed;  // --seed: the sensor and stop points (and a
                                 // fit's training rays)
     const Lens lens = load_lens(input);
-    const CompiledLens compiled = compile_lens(lens, flags.options());
+    CompiledLens compiled = compile_lens(lens, flags.options());
+    // The flare: every ghost compiled as the lens is (--exact traces their paths exactly).
+    if (ghosts || (!options.scene_file && options.scene == SceneKind::flare))
+      compiled.ghosts = compile_ghosts(lens, flags.options());
     options.stop_scale = std::isnan(fstop) ? 1.0 : stop_scale_for_fstop(compiled, fstop, "--fstop");
     const bool on_cpu = options.exact || cpu;
     if (on_cpu && !device.empty())

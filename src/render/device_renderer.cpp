@@ -10,6 +10,7 @@
 
 #include "base/error.h"
 #include "emit/emitter.h"
+#include "render/flare.h"
 
 namespace polyopt {
 
@@ -132,6 +133,7 @@ Image render_device(OpenCLContext& device, const Lens& lens, const CompiledLens&
   else
     run(float(0));
   add_point_lights(image, plan, lens, compiled, o);
+  add_ghosts(image, plan, lens, compiled, o);
   if (stats) {
     stats->samples = n_pixels * o.spp * plan.channels;
     stats->valid = valid;

@@ -12,6 +12,7 @@
 #include "base/error.h"
 #include "base/numbers.h"
 #include "compile/sampling.h"
+#include "render/flare.h"
 #include "render/sample_rng.h"
 
 namespace polyopt {
@@ -173,6 +174,7 @@ Image render(const Lens& lens, const CompiledLens& compiled, const RenderOptions
   work();
   for (std::thread& t : pool) t.join();
   add_point_lights(image, plan, lens, compiled, o);
+  add_ghosts(image, plan, lens, compiled, o);
   if (stats) {
     stats->samples = samples;
     stats->valid = valid;

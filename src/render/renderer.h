@@ -61,7 +61,8 @@ void add_point_lights(Image& image, const RenderPlan& plan, const Lens& lens, co
 /// variables) is sampled at 610, 550 and 465 nm for R, G and B (chromatic
 /// aberration); a 4-variable one at its lambda0 for all three. Pixel values are
 /// the irradiance divided by that of an ideal lens of the same f-number, pi /
-/// (4 N^2), so a white chart on axis is about its radiance. `progress`, when
+/// (4 N^2), so a white chart on axis is about its radiance. The point lights' ghosts
+/// (compiled.ghosts, when there are any) are added by render/flare.h. `progress`, when
 /// set, is called after each row with the fraction done.
 Image render(const Lens& lens, const CompiledLens& compiled, const RenderOptions& options, RenderStats* stats = nullptr,
              const std::function<void(double)>& progress = {});

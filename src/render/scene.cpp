@@ -11,8 +11,9 @@ namespace polyopt {
 SceneKind parse_scene(const std::string& name, const std::string& where) {
   if (name == "chart") return SceneKind::chart;
   if (name == "bokeh") return SceneKind::bokeh;
-  throw Error(where,
-              "unknown scene '" + name + "': expected chart or bokeh" + did_you_mean(name, {"chart", "bokeh"}, 2));
+  if (name == "flare") return SceneKind::flare;
+  throw Error(where, "unknown scene '" + name + "': expected chart, bokeh or flare" +
+                         did_you_mean(name, {"chart", "bokeh", "flare"}, 2));
 }
 
 std::array<double, 3> chart_pattern(double cx, double cy) {
@@ -100,6 +101,24 @@ Scene builtin_scene(SceneKind kind, double focus_distance_mm, double half_field_
     chart.bounded = false;
     chart.pattern = Pattern::chart;
     scene.primitives.push_back(chart);
+    return scene;
+  }
+  if (kind == SceneKind::flare) {
+    // Two suns: one inside the field (its ghosts and its image), one just outside the field
+    // along x (its ghosts only: the lens still sees it). Point lights 10^4 focal lengths away
+    // (as good as infinity for the focus: the image moves by f / 10^4), of irradiance 1 at the
+    // lens across the beam.
+    const double distance = 1e4 * efl_mm;
+    const double slopes[2][2] = {{0.45 * half_field_tan, 0.3 * half_field_tan}, {-1.1 * half_field_tan, 0}};
+    for (const auto& at : slopes) {
+      ScenePrimitive sun;
+      sun.shape = ScenePrimitive::Shape::point;
+      sun.distance_mm = distance;
+      sun.centre = {at[0] * distance, at[1] * distance};
+      const double intensity = distance * distance * (1 + at[0] * at[0] + at[1] * at[1]);
+      sun.rgb = {intensity, 0.92 * intensity, 0.8 * intensity};
+      scene.primitives.push_back(sun);
+    }
     return scene;
   }
   // Bokeh: a 3 x 3 grid of disc lights over the field at each of three distances (near, a middle

@@ -3,7 +3,9 @@
 // ordered near to far, the first one a ray hits gives its radiance.
 //  - chart: a resolution and distortion chart (grid, Siemens star, colour patches) on the plane
 //    the lens is focused on (or at infinity, as a function of direction);
-//  - bokeh: small disc lights in front of the focus and at it, on black.
+//  - bokeh: small disc lights in front of the focus and at it, on black;
+//  - flare: two distant bright point lights on black, one in the field and one just outside it,
+//    for the ghosts (render/flare.h).
 #pragma once
 
 #include <array>
@@ -14,9 +16,9 @@
 
 namespace polyopt {
 
-enum class SceneKind { chart, bokeh };
+enum class SceneKind { chart, bokeh, flare };
 
-/// `name` is "chart" or "bokeh"; anything else is an Error naming `where` (with "did you mean").
+/// `name` is "chart", "bokeh" or "flare"; anything else is an Error naming `where` (with "did you mean").
 SceneKind parse_scene(const std::string& name, const std::string& where);
 
 /// What a rectangle shows, in its coordinates s in [-1, 1]^2 (+x right, +y up).

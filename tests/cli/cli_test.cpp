@@ -626,7 +626,7 @@ std::vector<BadInput> bad_inputs() {
        {{"lens.json", singlet()}},
        "render lens.json --scene bokey -o out/a.png",
        1,
-       error_line("--scene: unknown scene 'bokey': expected chart or bokeh (did you mean 'bokeh'?)")},
+       error_line("--scene: unknown scene 'bokey': expected chart, bokeh or flare (did you mean 'bokeh'?)")},
       {"render: no output",
        {{"lens.json", singlet()}},
        "render lens.json",
