@@ -4,8 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 #include "base/error.h"
+#include "compile/evaluator.h"
 #include "optics/ghost.h"
 
 namespace polyopt {
@@ -94,7 +96,7 @@ void add_ghosts(Image& image, const RenderPlan& plan, const Lens& lens, const Co
 
   // Each ghost's tracer: its polynomials, or the exact lens along its path.
   struct Ghost {
-    CompiledLens poly;
+    std::unique_ptr<BatchEvaluator> poly;
     Lens exact;
     TraceOptions exact_options;
   };
@@ -106,7 +108,7 @@ void add_ghosts(Image& image, const RenderPlan& plan, const Lens& lens, const Co
       t.exact = stopped_down(ref.lens, o.stop_scale);
       t.exact_options = ref.options;
     } else {
-      t.poly = stopped_down(g.system, o.stop_scale);
+      t.poly = std::make_unique<BatchEvaluator>(stopped_down(g.system, o.stop_scale));
     }
     ghosts.push_back(std::move(t));
   }
@@ -126,38 +128,55 @@ void add_ghosts(Image& image, const RenderPlan& plan, const Lens& lens, const Co
     }
 
   std::vector<Landed> landed(static_cast<std::size_t>(n + 1) * (n + 1));
+  std::vector<RayIn> rays;
+  std::vector<TraceResult> traced;
+  std::vector<std::size_t> corners;
+  std::vector<double> densities;
   for (std::size_t k = 0; k < lights.size(); ++k) {
     const ScenePrimitive& light = *lights[k];
     const bool at_infinity = !std::isfinite(light.distance_mm);
     for (int c = 0; c < plan.channels; ++c)
       for (std::size_t g = 0; g < ghosts.size(); ++g) {
-        // Trace the grid's corners.
+        // Trace the grid's corners: the rays from the light to each corner inside the disc on the
+        // first vertex plane, along the slopes toward the source at infinity, else from the point.
+        rays.clear();
+        corners.clear();
+        densities.clear();
         for (int j = 0; j <= n; ++j)
           for (int i = 0; i <= n; ++i) {
-            Landed& l = landed[static_cast<std::size_t>(j) * (n + 1) + i];
-            l = Landed{};
+            landed[static_cast<std::size_t>(j) * (n + 1) + i] = Landed{};
             const double x = corner(i), y = corner(j);
             if (x * x + y * y > radius * radius * (1 + 1e-12)) continue;
-            // The ray from the light to (x, y) on the first vertex plane: along the slopes toward
-            // the source at infinity, else from the point.
             const double tx = at_infinity ? -light.centre[0] : (x - light.centre[0]) / light.distance_mm;
             const double ty = at_infinity ? -light.centre[1] : (y - light.centre[1]) / light.distance_mm;
             const double cos_theta = 1 / std::sqrt(1 + tx * tx + ty * ty);
             const RayIn ray{x, y, tx * cos_theta, ty * cos_theta, plan.lambda_nm[c]};
-            if (stats) ++stats->rays;
             const ScenePrimitive* hit = plan.scene.first_hit(ray.x, ray.y, ray.dx, ray.dy);
             if (hit && hit->distance_mm < light.distance_mm) continue;
-            const TraceResult t = o.exact ? trace_exact(ghosts[g].exact, ray, ghosts[g].exact_options)
-                                          : evaluate_compiled(ghosts[g].poly, ray);
-            if (!t.valid() || !(t.transmittance > 0)) continue;
             // Flux per unit entrance area and source strength: irradiance times cos(theta), or
             // intensity times the solid angle cos(theta) / r^2 (r along the ray).
             const double r2 = at_infinity ? 1 : light.distance_mm * light.distance_mm * (1 + tx * tx + ty * ty);
-            l.valid = true;
-            l.px = (0.5 - t.x / plan.sensor_width_mm) * plan.width;
-            l.py = (0.5 + t.y / plan.sensor_height_mm) * plan.height;
-            l.density = cos_theta / r2 * t.transmittance;
+            rays.push_back(ray);
+            corners.push_back(static_cast<std::size_t>(j) * (n + 1) + i);
+            densities.push_back(cos_theta / r2);
           }
+        traced.assign(rays.size(), TraceResult{});
+        if (o.exact) {
+          for (std::size_t r = 0; r < rays.size(); ++r)
+            traced[r] = trace_exact(ghosts[g].exact, rays[r], ghosts[g].exact_options);
+        } else {
+          ghosts[g].poly->evaluate(rays.data(), rays.size(), traced.data(), static_cast<unsigned>(o.threads));
+        }
+        if (stats) stats->rays += rays.size();
+        for (std::size_t r = 0; r < rays.size(); ++r) {
+          const TraceResult& t = traced[r];
+          if (!t.valid() || !(t.transmittance > 0)) continue;
+          Landed& l = landed[corners[r]];
+          l.valid = true;
+          l.px = (0.5 - t.x / plan.sensor_width_mm) * plan.width;
+          l.py = (0.5 + t.y / plan.sensor_height_mm) * plan.height;
+          l.density = densities[r] * t.transmittance;
+        }
         // Each cell whose corners pass: two triangles on the sensor.
         for (int j = 0; j < n; ++j)
           for (int i = 0; i < n; ++i) {

@@ -332,3 +332,47 @@ TEST_CASE("compile_ghosts: every ghost of a lens, filtered by intensity and coun
   o.reverse = true;
   CHECK_THROWS_WITH(compile_ghosts(lens, o), Catch::Contains("not with --reverse"));
 }
+
+// Why ghost [6, 5] of the Cooke triplet (reflected inside its last element) is the one ghost that
+// no degree or fit gets right on the sensor: the twice-reflected light leaves the last surface
+// at up to ~80 degrees, and the 77 mm to the sensor multiply a direction error by
+// d tan / d sin = 1 / cos^3 (some 300 near sin 0.99). On the plane of the last vertex the same
+// expansion is close; on the sensor it is tens of millimetres off. (README, Ghosts.)
+TEST_CASE("compile_ghosts: ghost [6, 5] of the Cooke triplet is accurate where it leaves the lens, not on the sensor",
+          "[compile][ghost]") {
+  const Lens lens = lens_file("cooke_triplet.json");
+  CompileOptions o;
+  o.degree = 7;
+  struct Result {
+    double rms_um = 0, max_exit_sin = 0;
+    std::size_t rays = 0;
+  };
+  auto measure = [&](const Lens& ghost) {
+    const CompiledLens c = compile_lens(ghost, o);
+    const ExactReference ref = exact_reference(ghost, c);
+    const RaySet set = standard_rays(ghost, ray_set_options_for(c, 4000));
+    Result r;
+    double sum = 0;
+    for (const RayIn& ray : set.rays) {
+      const TraceResult p = evaluate_compiled(c, ray), e = trace_exact(ref.lens, ray, ref.options);
+      if (!p.valid() || !e.valid()) continue;
+      sum += (p.x - e.x) * (p.x - e.x) + (p.y - e.y) * (p.y - e.y);
+      ++r.rays;
+      r.max_exit_sin = std::max(r.max_exit_sin, std::hypot(e.dx, e.dy));
+    }
+    r.rms_um = 1000 * std::sqrt(sum / static_cast<double>(std::max<std::size_t>(1, r.rays)));
+    return r;
+  };
+  const Lens to_sensor = ghost_lens(lens, GhostPath{6, 5});
+  Lens to_exit = to_sensor;
+  to_exit.surfaces.back().thickness = 0;  // the output plane at the last vertex
+  const Result sensor = measure(to_sensor), exit = measure(to_exit);
+  WARN("ghost [6, 5], degree 7: on the sensor " << sensor.rays << " rays, RMS " << sensor.rms_um
+                                                << " um; on the last vertex plane " << exit.rays << " rays, RMS "
+                                                << exit.rms_um << " um; largest exit sin " << sensor.max_exit_sin);
+  REQUIRE(sensor.rays > 100);
+  REQUIRE(exit.rays > 100);
+  CHECK(sensor.max_exit_sin > 0.95);
+  CHECK(sensor.rms_um > 10000);
+  CHECK(exit.rms_um < 300);
+}
