@@ -79,7 +79,7 @@ struct BenchCommand final : Command {
   std::string lens_path, device;
   CompileFlags flags;
   int rays = 1000000, repeat = 5, max_degree = 11, threads = 1;
-  bool as_json = false;
+  bool as_json = false, ghosts = false;
   std::string targets = "opencl";
   void setup(CLI::App* app) override {
     app->add_option("LENS.json", lens_path, "Lens prescription")->required();
@@ -97,6 +97,9 @@ struct BenchCommand final : Command {
                     "clock (default 1: one thread only, by its CPU time)")
         ->check(CLI::Range(0, 1024));
     app->add_flag("--json", as_json, "Print JSON");
+    app->add_flag("--ghosts", ghosts,
+                  "Also time each ghost through PREFIX_ghost_trace_rays of the lens compiled with its ghosts "
+                  "(OpenCL, float)");
   }
   int run() override {
     using clock = std::chrono::steady_clock;
@@ -195,6 +198,29 @@ struct BenchCommand final : Command {
       j["speedup_vs_exact_double"] = poly["rays_per_second"].get<double>() / exact["rays_per_second"].get<double>();
       j["speedup_vs_exact_float"] =
           poly["rays_per_second"].get<double>() / exact_float["rays_per_second"].get<double>();
+      if (ghosts) {
+        // Every ghost from one program, as compile --ghosts emits it, on the same rays (the code
+        // has no branches: a blocked ray costs what a passing one does).
+        CompiledLens with_ghosts = c;
+        with_ghosts.ghosts = compile_ghosts(lens, flags.options());
+        json list = json::array();
+        double ghost_seconds = 0;
+        for (std::size_t g = 0; g < with_ghosts.ghosts.size(); ++g) {
+          const CompiledGhost& ghost = with_ghosts.ghosts[g];
+          json row = device_rate([&](DeviceTimings* t) {
+            trace_polynomial_device(context, with_ghosts, batch, false, t, static_cast<int>(g));
+          });
+          row["surfaces"] = {ghost.path.first, ghost.path.second};
+          row["terms"] = total_terms(ghost.system);
+          add_roofline(row, count_operations(make_eval_plan(ghost.system), kEmittedArithmetic), kernel_bytes,
+                       float_peak, "opencl_float");
+          ghost_seconds += row["kernel_ms"].get<double>() / 1000.0;
+          list.push_back(row);
+        }
+        j["ghost_kernels_float"] = list;
+        // All ghosts of one ray: what a flare renderer pays per ray it traces through every ghost.
+        j["all_ghosts_rays_per_second"] = ghost_seconds > 0 ? batch.size() / ghost_seconds : 0.0;
+      }
     }
 
     // The library's CPU evaluation, one thread.
@@ -301,6 +327,16 @@ struct BenchCommand final : Command {
       print_roofline(poly);
       fmt::print("    polynomial / exact: {:.2f}x (double exact), {:.2f}x (float exact)\n",
                  j["speedup_vs_exact_double"].get<double>(), j["speedup_vs_exact_float"].get<double>());
+      if (j.contains("ghost_kernels_float")) {
+        fmt::print("  ghosts, float, through PREFIX_ghost_trace_rays of one program ({} ghosts):\n",
+                   j["ghost_kernels_float"].size());
+        for (const json& g : j["ghost_kernels_float"])
+          fmt::print("    [{}, {}] {:>5} terms {:>10.3g} rays/s  (kernel {:.2f} ms, {:.2g} of the roofline)\n",
+                     g["surfaces"][0].get<int>(), g["surfaces"][1].get<int>(), g["terms"].get<std::size_t>(),
+                     g["rays_per_second"].get<double>(), g["kernel_ms"].get<double>(),
+                     g["roofline_fraction"].get<double>());
+        fmt::print("    every ghost of a ray: {:.3g} rays/s\n", j["all_ghosts_rays_per_second"].get<double>());
+      }
     }
     fmt::print("  CPU, one thread (per second of its CPU time): evaluate {:.3g} rays/s, exact tracer {:.3g} rays/s\n",
                j["cpu_evaluate"]["rays_per_second"].get<double>(),

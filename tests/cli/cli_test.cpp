@@ -941,6 +941,32 @@ TEST_CASE("bench --json gives every kernel's roofline, its operations counted fr
   CHECK(j["cpu_evaluate"]["fma_per_ray"].get<double>() == evaluated.fma);
   CHECK(j["polynomial_kernel_float"]["bytes_per_ray"].get<double>() == 44);
   CHECK(j["exact_kernel_float"]["operation_count"] == "estimate");
+  CHECK_FALSE(j.contains("ghost_kernels_float"));
+}
+
+TEST_CASE("bench --ghosts times every ghost of one program, with its roofline", "[cli][pocl]") {
+  TempDir dir;
+  const std::string path = source_path("lenses/cooke_triplet.json");
+  const Run r =
+      polyopt(dir, "bench --json --ghosts --degree 3 --rays 20000 --repeat 1 --max-degree 3 " + shell_quote(path));
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  CompileOptions o;
+  o.degree = 3;
+  const Lens lens = load_lens(path);
+  const std::vector<CompiledGhost> ghosts = compile_ghosts(lens, o);
+  REQUIRE(j["ghost_kernels_float"].size() == ghosts.size());
+  double seconds = 0;
+  for (std::size_t g = 0; g < ghosts.size(); ++g) {
+    const nlohmann::json& k = j["ghost_kernels_float"][g];
+    CHECK(k["surfaces"] == nlohmann::json{ghosts[g].path.first, ghosts[g].path.second});
+    CHECK(k["terms"].get<std::size_t>() == total_terms(ghosts[g].system));
+    CHECK(k["rays_per_second"].get<double>() > 0);
+    CHECK(k["fma_per_ray"].get<double>() == count_operations(make_eval_plan(ghosts[g].system), kEmittedArithmetic).fma);
+    seconds += k["kernel_ms"].get<double>() / 1000;
+  }
+  CHECK(j["all_ghosts_rays_per_second"].get<double>() == Approx(20000 / seconds).epsilon(1e-9));
 }
 
 TEST_CASE("focus --json gives the library's paraxial data", "[cli]") {
