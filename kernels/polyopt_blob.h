@@ -374,6 +374,10 @@ static int polyopt_blob__read_ghosts(polyopt_blob__reader* r) {
                                 what, (unsigned long long)(((uint64_t)high << 32) | low),
                                 (unsigned long)(r->end - r->pos));
     length = low;
+    /* Refused before it is read, so that no blob nests reads deeper than one ghost. */
+    if (length >= 36 && (polyopt_blob__u32(r->bytes + r->pos + 32) & POLYOPT_BLOB_FLAG_GHOSTS) != 0)
+      return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%s [%lu, %lu]: has ghosts of its own", what,
+                                (unsigned long)j, (unsigned long)i);
     status = polyopt_blob_read(r->bytes + r->pos, length, system, nested_message, sizeof nested_message);
     if (status != POLYOPT_BLOB_OK)
       return polyopt_blob__fail(r, status, "%s [%lu, %lu]: %s", what, (unsigned long)j, (unsigned long)i,

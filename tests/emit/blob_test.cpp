@@ -414,28 +414,29 @@ TEST_CASE("blob: content errors name the field and the value", "[blob]") {
 }
 
 TEST_CASE("blob: random corruption, resealed, never crashes the readers", "[blob]") {
-  const std::string good = write_blob(sample_lens(5));
-  std::mt19937 rng(20240601);
-  int accepted = 0;
-  for (int trial = 0; trial < 4000; ++trial) {
-    std::string b = good;
-    const int edits = 1 + static_cast<int>(rng() % 4);
-    for (int k = 0; k < edits; ++k) {
-      const std::size_t at = 24 + rng() % (b.size() - 32);
-      b[at] = static_cast<char>(rng() % 4 == 0 ? 0xff : rng());
+  for (const std::string& good : {write_blob(sample_lens(5)), write_blob(lens_with_ghosts(4))}) {
+    std::mt19937 rng(20240601);
+    int accepted = 0;
+    for (int trial = 0; trial < 4000; ++trial) {
+      std::string b = good;
+      const int edits = 1 + static_cast<int>(rng() % 4);
+      for (int k = 0; k < edits; ++k) {
+        const std::size_t at = 24 + rng() % (b.size() - 32);
+        b[at] = static_cast<char>(rng() % 4 == 0 ? 0xff : rng());
+      }
+      if (rng() % 8 == 0) b.resize(b.size() - 8 - rng() % 64);  // cut the content short
+      b = reseal(b.size() >= 32 ? b : good);
+      try {
+        const CompiledLens lens = read_blob(b, "lens.poly");
+        ++accepted;
+        CHECK(write_blob(lens) == b);  // whatever is accepted is a consistent lens
+      } catch (const Error& e) {
+        CHECK(std::string(e.what()).size() > std::string("lens.poly: ").size());
+      }
     }
-    if (rng() % 8 == 0) b.resize(b.size() - 8 - rng() % 64);  // cut the content short
-    b = reseal(b.size() >= 32 ? b : good);
-    try {
-      const CompiledLens lens = read_blob(b, "lens.poly");
-      ++accepted;
-      CHECK(write_blob(lens) == b);  // whatever is accepted is a consistent lens
-    } catch (const Error& e) {
-      CHECK(std::string(e.what()).size() > std::string("lens.poly: ").size());
-    }
+    INFO("accepted " << accepted);
+    CHECK(accepted < 4000);
   }
-  INFO("accepted " << accepted);
-  CHECK(accepted < 4000);
 }
 
 TEST_CASE("blob: write_blob refuses a lens it cannot store", "[blob]") {
@@ -859,8 +860,9 @@ TEST_CASE("blob: ghosts that cannot be stored are refused on writing, damaged on
     }
     return std::string("(no error)");
   };
-  CHECK(refused([](CompiledLens& l) { l.ghosts[1].path = {2, 2}; }) ==
-        "blob of Sample 50mm f/2: ghost 1 [2, 2]: surfaces are not j > i >= 0");
+  CHECK(refused([](CompiledLens& l) {
+          l.ghosts[1].path = {2, 2};
+        }) == "blob of Sample 50mm f/2: ghost 1 [2, 2]: surfaces are not j > i >= 0");
   CHECK(refused([](CompiledLens& l) { l.ghosts[0].intensity = NAN; }) ==
         "blob of Sample 50mm f/2: ghost 0 [3, 1]: intensity nan is not finite and >= 0");
   CHECK(refused([](CompiledLens& l) { l.ghosts[0].system.ghosts.push_back(l.ghosts[1]); }) ==
@@ -880,8 +882,9 @@ TEST_CASE("blob: ghosts that cannot be stored are refused on writing, damaged on
     edit(b);
     return error_of(reseal(b));
   };
-  CHECK(patched([&](std::string& b) { put_u32(b, count, 1000); }) ==
-        fmt::format("lens.poly: ghost count 1000 does not fit in the remaining {} bytes", bytes.size() - 8 - count - 4));
+  CHECK(
+      patched([&](std::string& b) { put_u32(b, count, 1000); }) ==
+      fmt::format("lens.poly: ghost count 1000 does not fit in the remaining {} bytes", bytes.size() - 8 - count - 4));
   CHECK(patched([&](std::string& b) { put_u32(b, frame, 1); }) == "lens.poly: ghost 0: surfaces [1, 1] are not j > i");
   CHECK(patched([&](std::string& b) { put_f64(b, frame + 8, -1); }) ==
         "lens.poly: ghost 0: intensity -1 is not finite and >= 0");
@@ -893,6 +896,9 @@ TEST_CASE("blob: ghosts that cannot be stored are refused on writing, damaged on
         "lens.poly: ghost 0 [3, 1]: checksum mismatch (the file is damaged)");
   CHECK(patched([&](std::string& b) { put_u32(b, frame + 16, static_cast<std::uint32_t>(nested_size - 1)); }) ==
         fmt::format("lens.poly: ghost 0 [3, 1]: truncated: expected {} bytes, got {}", nested_size, nested_size - 1));
+  // A ghost whose system claims ghosts of its own is refused before it is read (no deeper nesting).
+  CHECK(patched([&](std::string& b) { put_u32(b, nested + 32, get_u32(b, nested + 32) | POLYOPT_BLOB_FLAG_GHOSTS); }) ==
+        "lens.poly: ghost 0 [3, 1]: has ghosts of its own");
   CHECK(patched([&](std::string& b) { put_u32(b, count, 1); }) ==
         fmt::format("lens.poly: {} unexpected bytes after the last ghost", bytes.size() - 8 - nested - nested_size));
   CHECK(patched([](std::string&) {}) == "(no error)");
