@@ -517,10 +517,10 @@ std::vector<BadInput> bad_inputs() {
        1,
        error_line("lens.poly: checksum mismatch (the file is damaged)")},
       {"blob of another version",
-       {{"lens.poly", patched(blob, 8, 5)}, {"rays.csv", kRays}},
+       {{"lens.poly", patched(blob, 8, 6)}, {"rays.csv", kRays}},
        eval_blob,
        1,
-       error_line("lens.poly: blob format version 5 is not supported (this polyopt reads versions 3 and 4)")},
+       error_line("lens.poly: blob format version 6 is not supported (this polyopt reads versions 3 to 5)")},
       {"not a blob",
        {{"lens.poly", "hello, world\n"}, {"rays.csv", kRays}},
        eval_blob,
@@ -626,7 +626,7 @@ std::vector<BadInput> bad_inputs() {
        {{"lens.json", singlet()}},
        "render lens.json --scene bokey -o out/a.png",
        1,
-       error_line("--scene: unknown scene 'bokey': expected chart or bokeh (did you mean 'bokeh'?)")},
+       error_line("--scene: unknown scene 'bokey': expected chart, bokeh or flare (did you mean 'bokeh'?)")},
       {"render: no output",
        {{"lens.json", singlet()}},
        "render lens.json",
@@ -941,6 +941,32 @@ TEST_CASE("bench --json gives every kernel's roofline, its operations counted fr
   CHECK(j["cpu_evaluate"]["fma_per_ray"].get<double>() == evaluated.fma);
   CHECK(j["polynomial_kernel_float"]["bytes_per_ray"].get<double>() == 44);
   CHECK(j["exact_kernel_float"]["operation_count"] == "estimate");
+  CHECK_FALSE(j.contains("ghost_kernels_float"));
+}
+
+TEST_CASE("bench --ghosts times every ghost of one program, with its roofline", "[cli][pocl]") {
+  TempDir dir;
+  const std::string path = source_path("lenses/cooke_triplet.json");
+  const Run r =
+      polyopt(dir, "bench --json --ghosts --degree 3 --rays 20000 --repeat 1 --max-degree 3 " + shell_quote(path));
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  CompileOptions o;
+  o.degree = 3;
+  const Lens lens = load_lens(path);
+  const std::vector<CompiledGhost> ghosts = compile_ghosts(lens, o);
+  REQUIRE(j["ghost_kernels_float"].size() == ghosts.size());
+  double seconds = 0;
+  for (std::size_t g = 0; g < ghosts.size(); ++g) {
+    const nlohmann::json& k = j["ghost_kernels_float"][g];
+    CHECK(k["surfaces"] == nlohmann::json{ghosts[g].path.first, ghosts[g].path.second});
+    CHECK(k["terms"].get<std::size_t>() == total_terms(ghosts[g].system));
+    CHECK(k["rays_per_second"].get<double>() > 0);
+    CHECK(k["fma_per_ray"].get<double>() == count_operations(make_eval_plan(ghosts[g].system), kEmittedArithmetic).fma);
+    seconds += k["kernel_ms"].get<double>() / 1000;
+  }
+  CHECK(j["all_ghosts_rays_per_second"].get<double>() == Approx(20000 / seconds).epsilon(1e-9));
 }
 
 TEST_CASE("focus --json gives the library's paraxial data", "[cli]") {
@@ -1175,7 +1201,8 @@ TEST_CASE("validate reports JSON and fails a limit it cannot meet", "[cli][pocl]
                                 source_path("lenses/singlet.json"), j["rms_position_error_um"].get<double>()));
 }
 
-TEST_CASE("compile --ghosts writes one system per ghost and lists them; validate --ghosts checks each", "[cli][pocl]") {
+TEST_CASE("compile --ghosts stores every ghost in the blob and lists them; validate --ghosts checks each",
+          "[cli][pocl]") {
   TempDir dir;
   const std::string lens = shell_quote(source_path("lenses/singlet.json"));
   const Run r = polyopt(dir, "compile " + lens + " --ghosts --json --degree 3");
@@ -1185,13 +1212,20 @@ TEST_CASE("compile --ghosts writes one system per ghost and lists them; validate
   const Lens singlet_lens = load_lens(source_path("lenses/singlet.json"));
   const auto paths = ghost_paths(singlet_lens);
   REQUIRE(j["ghosts"].size() == paths.size());
+  // The blob carries them, in the listed order, with the listed intensities.
+  const CompiledLens blob = load_blob(dir / "singlet.poly");
+  REQUIRE(blob.ghosts.size() == paths.size());
   for (std::size_t k = 0; k < paths.size(); ++k) {
     const nlohmann::json& g = j["ghosts"][k];
+    CHECK(g["ghost"] == k);
     CHECK(g["surfaces"] == nlohmann::json{paths[k].first, paths[k].second});
     CHECK(g["intensity"].get<double>() > 0);
-    CHECK(g["terms"].get<int>() > 0);
-    CHECK(std::filesystem::exists(dir / g["blob"].get<std::string>()));
+    CHECK(g["intensity"].get<double>() == blob.ghosts[k].intensity);
+    CHECK(g["terms"].get<std::size_t>() == total_terms(blob.ghosts[k].system));
+    CHECK(blob.ghosts[k].path.first == paths[k].first);
+    CHECK(blob.ghosts[k].path.second == paths[k].second);
   }
+  CHECK(j["outputs"] == nlohmann::json{"./singlet.poly", "./singlet.cl"});  // no file per ghost
   const Run bad = polyopt(dir, "compile " + lens + " --max-ghosts 2");
   CHECK(bad.status == 1);
   CHECK(bad.err == "polyopt: error: --max-ghosts: needs --ghosts\n");
