@@ -92,7 +92,60 @@ PlanSum make_sum(const SparsePoly& p, const std::map<Exponents, std::uint32_t>& 
   return s;
 }
 
+/// The plan's slots: 1, the variables, the aperture products, the others (each phase in graded
+/// order, so a parent always comes before its products). Returns the slot of each monomial.
+std::map<Exponents, std::uint32_t> add_slots(const Products& products, EvalPlan& plan) {
+  std::map<Exponents, std::uint32_t> slot_of;
+  auto add_slot = [&](const Exponents& e, std::uint32_t parent, int var) {
+    PlanMonomial m;
+    m.exponents = e;
+    m.parent = parent;
+    m.var = static_cast<std::uint8_t>(var);
+    slot_of[e] = static_cast<std::uint32_t>(plan.monomials.size());
+    plan.monomials.push_back(m);
+  };
+  add_slot(Exponents{}, 0, 0);
+  for (int v = 0; v < plan.slot_vars; ++v) {
+    Exponents e{};
+    e[v] = 1;
+    add_slot(e, 0, v);
+  }
+  for (bool phase : {true, false})
+    for (const auto& [e, product] : products)
+      if (product.for_apertures == phase) {
+        add_slot(e, slot_of.at(product.parent), product.var);
+        plan.aperture_products += phase;
+      }
+  return slot_of;
+}
+
+/// Marks the slots that a sum or a product reads.
+void mark_used(const std::vector<const PlanSum*>& sums, EvalPlan& plan) {
+  for (const PlanSum* s : sums)
+    for (std::uint32_t slot : s->slot) plan.monomials[slot].used = true;
+  for (std::size_t i = plan.first_product(); i < plan.monomials.size(); ++i) {
+    plan.monomials[plan.monomials[i].parent].used = true;
+    plan.monomials[1 + plan.monomials[i].var].used = true;
+  }
+}
+
 }  // namespace
+
+SumPlan make_sum_plan(const std::vector<const SparsePoly*>& polys, int slot_vars, bool symmetric) {
+  SumPlan s;
+  s.plan.symmetric = symmetric;
+  s.plan.slot_vars = slot_vars;
+  s.plan.num_vars = symmetric ? slot_vars + 1 : slot_vars;
+  Products products;
+  for (const SparsePoly* p : polys) add_monomials(*p, false, products);
+  close_products(products, slot_vars);
+  const std::map<Exponents, std::uint32_t> slot_of = add_slots(products, s.plan);
+  for (const SparsePoly* p : polys) s.sums.push_back(make_sum(*p, slot_of));
+  std::vector<const PlanSum*> read;
+  for (const PlanSum& sum : s.sums) read.push_back(&sum);
+  mark_used(read, s.plan);
+  return s;
+}
 
 EvalPlan make_eval_plan(const CompiledLens& lens, bool use_symmetry) {
   EvalPlan plan;
@@ -126,29 +179,7 @@ EvalPlan make_eval_plan(const CompiledLens& lens, bool use_symmetry) {
   for (const SparsePoly* p : output_polys) add_monomials(*p, false, products);
   close_products(products, nv);
 
-  // Slots: 1, the variables, the aperture products, the others (each phase in graded order, so
-  // a parent always comes before its products).
-  std::map<Exponents, std::uint32_t> slot_of;
-  auto add_slot = [&](const Exponents& e, std::uint32_t parent, int var) {
-    PlanMonomial m;
-    m.exponents = e;
-    m.parent = parent;
-    m.var = static_cast<std::uint8_t>(var);
-    slot_of[e] = static_cast<std::uint32_t>(plan.monomials.size());
-    plan.monomials.push_back(m);
-  };
-  add_slot(Exponents{}, 0, 0);
-  for (int v = 0; v < nv; ++v) {
-    Exponents e{};
-    e[v] = 1;
-    add_slot(e, 0, v);
-  }
-  for (bool phase : {true, false})
-    for (const auto& [e, product] : products)
-      if (product.for_apertures == phase) {
-        add_slot(e, slot_of.at(product.parent), product.var);
-        plan.aperture_products += phase;
-      }
+  const std::map<Exponents, std::uint32_t> slot_of = add_slots(products, plan);
 
   for (std::size_t a = 0; a < aperture_polys.size(); ++a) {
     PlanAperture ap;
@@ -163,18 +194,13 @@ EvalPlan make_eval_plan(const CompiledLens& lens, bool use_symmetry) {
   for (int k = 0; k < 5; ++k) plan.outputs[k] = make_sum(*output_polys[k], slot_of);
 
   // What is read: by a sum, by a product, and the invariants by the symmetric aperture test.
-  auto mark = [&](const PlanSum& s) {
-    for (std::uint32_t slot : s.slot) plan.monomials[slot].used = true;
-  };
+  std::vector<const PlanSum*> read;
   for (const PlanAperture& ap : plan.apertures) {
-    mark(ap.a);
-    mark(ap.b);
+    read.push_back(&ap.a);
+    read.push_back(&ap.b);
   }
-  for (const PlanSum& s : plan.outputs) mark(s);
-  for (std::size_t i = plan.first_product(); i < plan.monomials.size(); ++i) {
-    plan.monomials[plan.monomials[i].parent].used = true;
-    plan.monomials[1 + plan.monomials[i].var].used = true;
-  }
+  for (const PlanSum& s : plan.outputs) read.push_back(&s);
+  mark_used(read, plan);
   if (plan.symmetric && !plan.apertures.empty())
     for (int v = 1; v <= 3; ++v) plan.monomials[v].used = true;
   return plan;
@@ -245,6 +271,13 @@ PlanOperations count_operations(const EvalPlan& plan, const PlanArithmetic& arit
   // The outputs: finite (x, y, dx, dy, transmittance), dx'^2 + dy'^2 < 1.
   ops.other += finite_test * 5 + 1;
   ops.fma += 1;
+  return ops;
+}
+
+PlanOperations count_operations(const SumPlan& s, const PlanArithmetic& arithmetic) {
+  PlanOperations ops;
+  ops.other += static_cast<double>(s.plan.num_products());
+  for (const PlanSum& sum : s.sums) ops += sum_operations(sum, arithmetic);
   return ops;
 }
 

@@ -65,6 +65,18 @@ struct EvalPlan {
 /// and `use_symmetry`.
 EvalPlan make_eval_plan(const CompiledLens& lens, bool use_symmetry = true);
 
+/// Any polynomials written over one set of shared monomials: the plan's products (nothing but
+/// `plan.monomials` and its variable counts are set) and each polynomial as a sum, in the order
+/// given. The aperture sampler (emit/sampling_emitter.h) passes a system's values and their
+/// derivative polynomials together, so that the Jacobian costs sums, not new monomials.
+struct SumPlan {
+  EvalPlan plan;
+  std::vector<PlanSum> sums;
+};
+/// `polys` in `slot_vars` variables: the ray's (x, y, dx, dy[, dl]), or with `symmetric` the
+/// invariants (rho, mu, nu[, dl]).
+SumPlan make_sum_plan(const std::vector<const SparsePoly*>& polys, int slot_vars, bool symmetric);
+
 /// How a writer of the plan (an emitted target, the CPU evaluator) spells its arithmetic where
 /// the plan leaves a choice, so that its operations can be counted (count_operations).
 struct PlanArithmetic {
@@ -99,5 +111,7 @@ struct PlanOperations {
 /// output checks, each as the emitter (emit/emitter.h) and the evaluator (compile/evaluator.h)
 /// write them.
 PlanOperations count_operations(const EvalPlan& plan, const PlanArithmetic& arithmetic);
+/// The products and sums of `s` alone, written with `arithmetic`.
+PlanOperations count_operations(const SumPlan& s, const PlanArithmetic& arithmetic);
 
 }  // namespace polyopt

@@ -357,7 +357,7 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.line("");
       g.trace_function();
       g.batch_function();
-      return {{".cl", g.out + emit_sampling(lens, spelling, prefix, g.P)}};
+      return {{".cl", g.out + emit_sampling(lens, spelling, prefix, g.P, options.use_symmetry)}};
     case Target::cuda:
       g.line("#pragma once");
       g.line("#include <math.h>");
@@ -366,7 +366,7 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.line("");
       g.trace_function();
       g.batch_function();
-      return {{".cuh", g.out + emit_sampling(lens, spelling, prefix, g.P)}};
+      return {{".cuh", g.out + emit_sampling(lens, spelling, prefix, g.P, options.use_symmetry)}};
     case Target::c: {
       // The header: the types and declarations; the source: the same code as the other targets.
       const std::string guard = g.P + "_POLYOPT_H";
@@ -404,7 +404,7 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.line("");
       g.trace_function();
       g.batch_function();
-      return {header, {".c", g.out + emit_sampling(lens, spelling, prefix, g.P)}};
+      return {header, {".c", g.out + emit_sampling(lens, spelling, prefix, g.P, options.use_symmetry)}};
     }
   }
   return {};

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <vector>
 
+#include "compile/eval_plan.h"
 #include "compile/sampling.h"
 #include "emit/spelling.h"
 
@@ -19,24 +20,36 @@ std::string literal(const std::string& macro, double v) {
   return fmt::format("{}_LITERAL({})", macro, s);
 }
 
-/// p as a sum of coefficient * powers, pw[var][exponent] the powers of the
-/// inputs.
-std::string power_sum(const SparsePoly& p, const std::string& macro) {
-  std::string s;
-  for (std::size_t t = 0; t < p.num_terms(); ++t) {
-    const double c = p.coefficients[t];
-    if (c == 0) continue;
-    s += fmt::format("\n      {} {}", c < 0 ? "-" : "+", literal(macro, std::fabs(c)));
-    for (int v = 0; v < p.num_vars; ++v)
-      if (p.term_exponents(t)[v] > 0) s += fmt::format(" * pw[{}][{}]", v, int(p.term_exponents(t)[v]));
+/// The polynomials a Newton step reads, in one shared monomial plan (compile/eval_plan.h):
+/// every polynomial followed by its derivatives by the first `n_diff` plan variables (the
+/// invariants rho, mu, nu, or the ray's x, y, dx, dy), so that the Jacobian costs only sums over
+/// monomials computed once for the values too.
+struct DifferentiatedSums {
+  SumPlan sums;
+  int n_diff = 0;
+  /// Sum of polynomial k (derivative 0) or of its derivative by plan variable d - 1.
+  const PlanSum& at(std::size_t k, int d) const { return sums.sums[k * (1 + n_diff) + d]; }
+};
+
+DifferentiatedSums differentiated_sums(const std::vector<const SparsePoly*>& polys, int slot_vars, bool symmetric) {
+  DifferentiatedSums d;
+  d.n_diff = symmetric ? 3 : 4;
+  std::vector<SparsePoly> all;
+  for (const SparsePoly* q : polys) {
+    all.push_back(*q);
+    for (int v = 0; v < d.n_diff; ++v) all.push_back(derivative(*q, v));
   }
-  return s.empty() ? literal(macro, 0.0) : s;
+  std::vector<const SparsePoly*> pointers;
+  for (const SparsePoly& q : all) pointers.push_back(&q);
+  d.sums = make_sum_plan(pointers, slot_vars, symmetric);
+  return d;
 }
 
 }  // namespace
 
-std::string emit_sampling_opencl(const CompiledLens& lens, const std::string& p, const std::string& P) {
-  return emit_sampling(lens, spelling_of(Target::opencl), p, P);
+std::string emit_sampling_opencl(const CompiledLens& lens, const std::string& p, const std::string& P,
+                                 bool use_symmetry) {
+  return emit_sampling(lens, spelling_of(Target::opencl), p, P, use_symmetry);
 }
 
 std::string sampling_declarations(const CompiledLens& lens, const Spelling& spelling, const std::string& p,
@@ -57,7 +70,7 @@ std::string sampling_declarations(const CompiledLens& lens, const Spelling& spel
 }
 
 std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, const std::string& p,
-                          const std::string& P) {
+                          const std::string& P, bool use_symmetry) {
   int stop = -1;
   for (std::size_t a = 0; a < lens.apertures.size(); ++a)
     if (lens.apertures[a].stop) stop = static_cast<int>(a);
@@ -66,20 +79,34 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
   const std::string R = P + "_REAL";
   auto L = [&](double v) { return literal(P, v); };
   const int nv = lens.num_vars;
+  // The solver's helpers inlined where the kernel compiler allows forcing it: PoCL otherwise
+  // keeps them as calls that pass the Jacobian through memory.
+  const std::string helper = spelling.target == Target::opencl
+                                 ? std::string(spelling.helper) + " __attribute__((always_inline))"
+                                 : spelling.helper;
   const bool forward = !lens.reverse;
-  // The polynomials Newton needs: forward, the sensor position and direction
-  // and the stop position (values and the four derivatives); reverse, the stop
-  // position only.
-  std::vector<const SparsePoly*> polys;
-  if (forward)
-    for (const SparsePoly& m : lens.main) polys.push_back(&m);
-  polys.push_back(&lens.apertures[stop].x);
-  polys.push_back(&lens.apertures[stop].y);
-  int degree = 1;
-  for (const SparsePoly* q : polys) degree = std::max(degree, q->max_degree());
-  const int n_polys = static_cast<int>(polys.size());
   const int n = forward ? 4 : 2;      // unknowns
   const int first = forward ? 0 : 2;  // the first unknown input variable
+  const int n_f = n;                  // positions Newton matches: forward sensor x, y and stop x, y
+  // Newton reads the sensor position (forward) and the stop position, with their derivatives
+  // by the ray; the weight the direction's derivatives, once, at the solution. In the
+  // rotationally symmetric form (compile/symmetric_form.h) each position is a (x, y) + b (dx, dy)
+  // with a and b polynomials in the invariants, far fewer terms than the ray's polynomials.
+  const bool symmetric = use_symmetry && lens.symmetric.has_value();
+  const int slot_vars = symmetric ? lens.symmetric->num_invariants : nv;
+  std::vector<const SparsePoly*> newton, direction;
+  if (symmetric) {
+    const RadialPair& stop_pair = lens.symmetric->apertures[static_cast<std::size_t>(stop)];
+    if (forward) newton = {&lens.symmetric->position.a, &lens.symmetric->position.b};
+    newton.insert(newton.end(), {&stop_pair.a, &stop_pair.b});
+    direction = {&lens.symmetric->direction.a, &lens.symmetric->direction.b};
+  } else {
+    if (forward) newton = {&lens.main[0], &lens.main[1]};
+    newton.insert(newton.end(), {&lens.apertures[stop].x, &lens.apertures[stop].y});
+    direction = {&lens.main[2], &lens.main[3]};
+  }
+  const DifferentiatedSums newton_sums = differentiated_sums(newton, slot_vars, symmetric);
+  const DifferentiatedSums direction_sums = differentiated_sums(direction, slot_vars, symmetric);
 
   std::string out;
   auto line = [&out](const std::string& s) {
@@ -110,108 +137,192 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
   line("#endif");
   line("");
 
-  // Values and derivatives of the polynomials at one input.
-  line(
-      fmt::format("// f[k] and df[k][v] = d f[k] / d input v (v = 0..3) for "
-                  "the {} polynomials Newton uses.",
-                  n_polys));
-  line(
-      fmt::format("{} void {}_sample_system(const {} in[5], {} "
-                  "f[{}], {} df[{}][4]) {{",
-                  spelling.helper, p, R, R, n_polys, R, n_polys));
-  line(fmt::format("  {} pw[5][{}];", R, degree + 1));
-  line(fmt::format("  for (int v = 0; v < 5; ++v) pw[v][0] = {};", L(1.0)));
-  line("  for (int v = 0; v < 4; ++v) pw[v][1] = in[v];");
-  line(fmt::format("  pw[4][1] = {};", nv == 5 ? fmt::format("in[4] - {}", L(lens.wavelength_nm)) : L(0.0)));
-  line(
-      fmt::format("  for (int v = 0; v < 5; ++v) for (int e = 2; e <= {}; "
-                  "++e) pw[v][e] = pw[v][e - 1] * pw[v][1];",
-                  degree));
-  for (int k = 0; k < n_polys; ++k) {
-    line(fmt::format("  f[{}] = {};", k, power_sum(*polys[k], P)));
-    for (int v = 0; v < 4; ++v) line(fmt::format("  df[{}][{}] = {};", k, v, power_sum(derivative(*polys[k], v), P)));
+  // The positions and their derivatives by the ray at one input, every monomial computed once.
+  auto system_function = [&](const std::string& name, const DifferentiatedSums& d, int n_out, const std::string& what) {
+    const EvalPlan& plan = d.sums.plan;
+    const Source src(P, plan);
+    line(fmt::format("// {}", what));
+    line(fmt::format("{} void {}_{}(const {} in[5], {} f[{}], {} df[{}][4]) {{", helper, p, name, R, R, n_out, R,
+                     n_out));
+    auto used = [&](int v) { return plan.monomials[static_cast<std::size_t>(1 + v)].used; };
+    static const char* const kRay[4] = {"x", "y", "dx", "dy"};
+    if (symmetric) {
+      if (used(0) || used(1) || used(2))
+        line(fmt::format("  const {} x = in[0], y = in[1], dx = in[2], dy = in[3];", R));
+      static const char* const kInvariants[3] = {"rho = x * x + y * y", "mu = dx * dx + dy * dy",
+                                                 "nu = x * dx + y * dy"};
+      for (int v = 0; v < 3; ++v)
+        if (used(v)) line(fmt::format("  const {} {};", R, kInvariants[v]));
+    } else {
+      for (int v = 0; v < 4; ++v)
+        if (used(v)) line(fmt::format("  const {} {} = in[{}];", R, kRay[v], v));
+    }
+    if (nv == 5 && used(slot_vars - 1)) line(fmt::format("  const {} dl = in[4] - {};", R, L(lens.wavelength_nm)));
+    for (std::size_t i = plan.first_product(); i < plan.monomials.size(); ++i)
+      line(fmt::format("  const {} {} = {} * {};", R, src.slot_name(i), src.slot_name(plan.monomials[i].parent),
+                       src.slot_name(1 + plan.monomials[i].var)));
+    if (symmetric) {
+      // Polynomials 2k and 2k + 1 are the a and b of position k.
+      for (int k = 0; k < n_out / 2; ++k) {
+        line(fmt::format("  {{  // position {}: a (x, y) + b (dx, dy); a and b with d/drho, d/dmu, d/dnu", k));
+        for (int ab = 0; ab < 2; ++ab) {
+          line(fmt::format("    const {} {}[4] = {{", R, ab ? "b" : "a"));
+          for (int e = 0; e < 4; ++e)
+            line(fmt::format("        {}{}", src.sum(d.at(static_cast<std::size_t>(2 * k + ab), e), "        "),
+                             e < 3 ? "," : "};"));
+        }
+        line(fmt::format("    {}_sample_pair(in, a, b, f + {}, df + {});", p, 2 * k, 2 * k));
+        line("  }");
+      }
+    } else {
+      for (int k = 0; k < n_out; ++k) {
+        line(fmt::format("  f[{}] = {};", k, src.sum(d.at(static_cast<std::size_t>(k), 0), "      ")));
+        for (int v = 0; v < 4; ++v)
+          line(fmt::format("  df[{}][{}] = {};", k, v, src.sum(d.at(static_cast<std::size_t>(k), 1 + v), "      ")));
+      }
+    }
+    line("}");
+    line("");
+  };
+  if (symmetric) {
+    line("// The position a (x, y) + b (dx, dy) and its derivatives by the ray (x, y, dx, dy): a and b");
+    line("// ({value, d/drho, d/dmu, d/dnu}) depend on it through rho = x^2 + y^2, mu = dx^2 + dy^2 and");
+    line("// nu = x dx + y dy (the chain rule).");
+    line(fmt::format("{} void {}_sample_pair(const {} in[5], const {} a[4], const {} b[4], {} p[2], {} dp[2][4]) {{",
+                     helper, p, R, R, R, R, R));
+    line(fmt::format("  const {} x = in[0], y = in[1], dx = in[2], dy = in[3], two = {};", R, L(2.0)));
+    line(
+        fmt::format("  const {} ga[4] = {{two * x * a[1] + dx * a[3], two * y * a[1] + dy * a[3], "
+                    "two * dx * a[2] + x * a[3], two * dy * a[2] + y * a[3]}};",
+                    R));
+    line(
+        fmt::format("  const {} gb[4] = {{two * x * b[1] + dx * b[3], two * y * b[1] + dy * b[3], "
+                    "two * dx * b[2] + x * b[3], two * dy * b[2] + y * b[3]}};",
+                    R));
+    line("  p[0] = a[0] * x + b[0] * dx;");
+    line("  p[1] = a[0] * y + b[0] * dy;");
+    line("  for (int v = 0; v < 4; ++v) {");
+    line("    dp[0][v] = ga[v] * x + gb[v] * dx;");
+    line("    dp[1][v] = ga[v] * y + gb[v] * dy;");
+    line("  }");
+    line("  dp[0][0] += a[0];");
+    line("  dp[0][2] += b[0];");
+    line("  dp[1][1] += a[0];");
+    line("  dp[1][3] += b[0];");
+    line("}");
+    line("");
   }
-  line("}");
-  line("");
+  system_function("sample_system", newton_sums, n_f,
+                  fmt::format("f = the {}stop position, df[k][v] = d f[k] / d in[v]{}.", forward ? "sensor and " : "",
+                              symmetric ? " (the rotationally symmetric form)" : ""));
+  if (forward)
+    system_function("sample_direction", direction_sums, 2,
+                    "f = the direction at the sensor, df its derivatives by the ray: the weight's Jacobian.");
 
-  // Gaussian elimination with partial pivoting.
-  line(
-      "// Solves a x = b in place (n <= 4, b becomes x); 0 when a is "
-      "singular. *det = det a.");
-  line(
-      fmt::format("{} int {}_sample_solve(int n, {} a[4][4], {} "
-                  "b[4], {}* det) {{",
-                  spelling.helper, p, R, R, R));
-  line(fmt::format("  *det = {};", L(1.0)));
-  line("  for (int c = 0; c < n; ++c) {");
-  line("    int best = c;");
-  line(
-      "    for (int r = c + 1; r < n; ++r) if (fabs(a[r][c]) > "
-      "fabs(a[best][c])) best = r;");
-  line(fmt::format("    if (!(fabs(a[best][c]) > {})) return 0;", L(0.0)));
-  line("    if (best != c) {");
-  line(
-      fmt::format("      for (int k = 0; k < n; ++k) {{ const {} t = a[c][k]; "
-                  "a[c][k] = a[best][k]; a[best][k] = t; }}",
-                  R));
-  line(fmt::format("      {{ const {} t = b[c]; b[c] = b[best]; b[best] = t; }}", R));
-  line("      *det = -*det;");
-  line("    }");
-  line("    *det *= a[c][c];");
-  line("    for (int r = c + 1; r < n; ++r) {");
-  line(fmt::format("      const {} m = a[r][c] / a[c][c];", R));
-  line("      for (int k = c; k < n; ++k) a[r][k] -= m * a[c][k];");
-  line("      b[r] -= m * b[c];");
-  line("    }");
-  line("  }");
-  line("  for (int r = n - 1; r >= 0; --r) {");
-  line("    for (int k = r + 1; k < n; ++k) b[r] -= a[r][k] * b[k];");
-  line("    b[r] /= a[r][r];");
-  line("  }");
-  line("  return 1;");
-  line("}");
-  line("");
+  // Forward, Newton starts from the axis ray: there the residual and the Jacobian are the
+  // polynomials' constant and linear terms (functions of the wavelength only).
+  if (forward) {
+    std::vector<const SparsePoly*> linear = {&lens.main[0], &lens.main[1], &lens.apertures[stop].x,
+                                             &lens.apertures[stop].y};
+    line("// The positions and their derivatives at the axis ray, (x, y, dx, dy) = 0: the polynomials'");
+    line("// terms of degree 0 and 1 in the ray (the paraxial system at this wavelength).");
+    line(fmt::format("{} void {}_sample_linear({} lambda_nm, {} f[4], {} df[4][4]) {{", helper, p, R, R, R));
+    bool uses_dl = false;
+    auto at_axis = [&](const SparsePoly& q, int var) {  // var -1: the constant terms
+      std::string sum;
+      for (std::size_t t = 0; t < q.num_terms(); ++t) {
+        const std::uint8_t* e = q.term_exponents(t);
+        const int degree = e[0] + e[1] + e[2] + e[3];
+        if (q.coefficients[t] == 0 || degree != (var < 0 ? 0 : 1) || (var >= 0 && e[var] != 1)) continue;
+        std::string term = L(std::fabs(q.coefficients[t]));
+        for (int k = 0; k < (nv == 5 ? e[4] : 0); ++k) term += " * dl";
+        uses_dl = uses_dl || (nv == 5 && e[4] > 0);
+        sum += (sum.empty() ? (q.coefficients[t] < 0 ? "-" : "") : (q.coefficients[t] < 0 ? " - " : " + ")) + term;
+      }
+      return sum.empty() ? L(0.0) : sum;
+    };
+    std::string body;
+    for (int k = 0; k < 4; ++k) {
+      body += fmt::format("  f[{}] = {};\n", k, at_axis(*linear[static_cast<std::size_t>(k)], -1));
+      for (int v = 0; v < 4; ++v)
+        body += fmt::format("  df[{}][{}] = {};\n", k, v, at_axis(*linear[static_cast<std::size_t>(k)], v));
+    }
+    if (uses_dl)
+      line(fmt::format("  const {} dl = lambda_nm - {};", R, L(lens.wavelength_nm)));
+    else
+      line("  (void)lambda_nm;");
+    out += body;
+    line("}");
+    line("");
+  }
+
+  // Gaussian elimination with partial pivoting, written out for the size at hand: with
+  // constant indices a and b stay in registers, and the row exchanges are selects, not
+  // branches (a loop over a variable n with a swap was a third of the render's time).
+  auto solve_function = [&](const std::string& name, int size, const std::vector<std::string>& rhs) {
+    std::string args;
+    for (const std::string& r : rhs) args += fmt::format(", {} {}[4]", R, r);
+    line(fmt::format("{} int {}_{}({} a[4][4]{}) {{", helper, p, name, R, args));
+    line("  int regular = 1;");
+    for (int c = 0; c < size; ++c) {
+      for (int r = c + 1; r < size; ++r) {
+        line(fmt::format("  {{  // row {} up when its pivot is larger", r));
+        line(fmt::format("    const int up = fabs(a[{}][{}]) > fabs(a[{}][{}]);", r, c, c, c));
+        auto exchange = [&](const std::string& lo, const std::string& hi) {
+          line(fmt::format("    {{ const {} t = {}; {} = up ? {} : t; {} = up ? t : {}; }}", R, lo, lo, hi, hi, hi));
+        };
+        for (int k = c; k < size; ++k) exchange(fmt::format("a[{}][{}]", c, k), fmt::format("a[{}][{}]", r, k));
+        for (const std::string& v : rhs) exchange(fmt::format("{}[{}]", v, c), fmt::format("{}[{}]", v, r));
+        line("  }");
+      }
+      line(fmt::format("  regular &= fabs(a[{0}][{0}]) > {1};", c, L(0.0)));
+      for (int r = c + 1; r < size; ++r) {
+        line(fmt::format("  {{ const {} m = a[{}][{}] / a[{}][{}];", R, r, c, c, c));
+        for (int k = c + 1; k < size; ++k) line(fmt::format("    a[{0}][{1}] -= m * a[{2}][{1}];", r, k, c));
+        for (const std::string& v : rhs) line(fmt::format("    {0}[{1}] -= m * {0}[{2}];", v, r, c));
+        line("  }");
+      }
+    }
+    for (int r = size - 1; r >= 0; --r)
+      for (const std::string& v : rhs) {
+        std::string e = fmt::format("  {}[{}] = ({}[{}]", v, r, v, r);
+        for (int k = r + 1; k < size; ++k) e += fmt::format(" - a[{}][{}] * {}[{}]", r, k, v, k);
+        line(e + fmt::format(") / a[{0}][{0}];", r));
+      }
+    line("  return regular;");
+    line("}");
+    line("");
+  };
+  line(fmt::format("// Solves a x = b in place ({0} x {0}; b becomes x, a is overwritten); 0 when a is singular.", n));
+  solve_function("sample_solve", n, {"b"});
+  if (forward) {
+    line("// The same for two right-hand sides (4 x 4): the weight's two columns of J^-1.");
+    solve_function("sample_solve2", 4, {"b", "c"});
+  }
 
   // Residual and Jacobian at the unknowns z.
-  const int sx = forward ? 4 : 0;  // index of the stop x polynomial
-  line(
-      "// The residual (sensor position - target, stop position - target) and "
-      "its Jacobian at z.");
-  line(
-      fmt::format("{} void {}_sample_residual(const {} z[4], const "
-                  "{} sensor[2], const {} target[2], {} in[5],",
-                  spelling.helper, p, R, R, R, R));
-  line(
-      fmt::format("                                      {} F[4], {} J[4][4], "
-                  "{} f[{}], {} df[{}][4]) {{",
-                  R, R, R, n_polys, R, n_polys));
-  line(
-      fmt::format("  for (int k = 0; k < 4; ++k) {{ F[k] = {0}; for (int v = "
-                  "0; v < 4; ++v) J[k][v] = {0}; }}",
-                  L(0.0)));
-  if (forward) {
+  line("// The residual (sensor position - target, stop position - target) and its Jacobian at z.");
+  line(fmt::format("{} void {}_sample_residual(const {} z[4], const {} sensor[2], const {} target[2], {} in[5],",
+                   helper, p, R, R, R, R));
+  line(fmt::format("                                      {} F[4], {} J[4][4]) {{", R, R));
+  line(fmt::format("  {} f[{}], df[{}][4];", R, n_f, n_f));
+  line(fmt::format("  for (int k = 0; k < 4; ++k) {{ F[k] = {0}; for (int v = 0; v < 4; ++v) J[k][v] = {0}; }}",
+                   L(0.0)));
+  if (forward)
     line("  for (int k = 0; k < 4; ++k) in[k] = z[k];");
-  } else {
+  else
     line("  in[0] = sensor[0]; in[1] = sensor[1]; in[2] = z[0]; in[3] = z[1];");
-  }
   line(fmt::format("  {}_sample_system(in, f, df);", p));
-  int row = 0;
-  if (forward) {
-    line("  F[0] = f[0] - sensor[0]; F[1] = f[1] - sensor[1];");
-    line(
-        "  for (int v = 0; v < 4; ++v) { J[0][v] = df[0][v]; J[1][v] = "
-        "df[1][v]; }");
-    row = 2;
-  }
-  line(fmt::format("  F[{}] = f[{}] - target[0]; F[{}] = f[{}] - target[1];", row, sx, row + 1, sx + 1));
+  if (forward)
+    line("  F[0] = f[0] - sensor[0]; F[1] = f[1] - sensor[1]; F[2] = f[2] - target[0]; F[3] = f[3] - target[1];");
+  else
+    line("  F[0] = f[0] - target[0]; F[1] = f[1] - target[1];");
   line(
-      fmt::format("  for (int v = 0; v < {}; ++v) {{ J[{}][v] = df[{}][v + "
-                  "{}]; J[{}][v] = df[{}][v + {}]; }}",
-                  n, row, sx, first, row + 1, sx + 1, first));
+      fmt::format("  for (int k = 0; k < {0}; ++k) for (int v = 0; v < {0}; ++v) J[k][v] = df[k][v + {1}];", n, first));
   line("}");
   line("");
 
-  line(fmt::format("{} {} {}_sample_merit(const {} F[4]) {{", spelling.helper, R, p, R));
+  line(fmt::format("{} {} {}_sample_merit(const {} F[4]) {{", helper, R, p, R));
   line(fmt::format("  {} s = {};", R, L(0.0)));
   line(fmt::format("  for (int k = 0; k < {}; ++k) s += F[k] * F[k];", n));
   line("  return s;");
@@ -244,16 +355,17 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
   line(fmt::format("  const {} radius = {} * stop_scale;", R, L(lens.apertures[stop].radius)));
   line(fmt::format("  const {} target[2] = {{stop[0] * radius, stop[1] * radius}};", R));
   line(fmt::format("  {} in[5] = {{zero, zero, zero, zero, lambda_nm}};", R));
-  line(
-      fmt::format("  {} z[4] = {{zero, zero, zero, zero}}, F[4], J[4][4], "
-                  "f[{}], df[{}][4], det;",
-                  R, n_polys, n_polys));
-  line(fmt::format("  {}_sample_residual(z, sensor, target, in, F, J, f, df);", p));
-  line(
-      "  // The paraxial guess: one full step from the axis ray solves the "
-      "linear part.");
+  line(fmt::format("  {} z[4] = {{zero, zero, zero, zero}}, F[4], J[4][4];", R));
+  if (forward) {
+    line("  // The paraxial guess: one full step from the axis ray solves the linear part.");
+    line(fmt::format("  {}_sample_linear(lambda_nm, F, J);", p));
+    line("  F[0] -= sensor[0]; F[1] -= sensor[1]; F[2] -= target[0]; F[3] -= target[1];");
+  } else {
+    line(fmt::format("  {}_sample_residual(z, sensor, target, in, F, J);", p));
+    line("  // The paraxial guess: one full step from the sensor point's axial direction.");
+  }
   line(fmt::format("  {{ {} step[4] = {{-F[0], -F[1], -F[2], -F[3]}};", R));
-  line(fmt::format("    if ({}_sample_solve({}, J, step, &det)) {{", p, n));
+  line(fmt::format("    if ({}_sample_solve(J, step)) {{", p));
   line(fmt::format("      {} g[4];", R));
   line(fmt::format("      for (int k = 0; k < 4; ++k) g[k] = k < {} ? step[k] : zero;", n));
   line(
@@ -262,7 +374,7 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
                   forward ? 2 : 0, forward ? 3 : 1, L(1.0)));
   line("    }");
   line("  }");
-  line(fmt::format("  {}_sample_residual(z, sensor, target, in, F, J, f, df);", p));
+  line(fmt::format("  {}_sample_residual(z, sensor, target, in, F, J);", p));
   line("  int converged = 0;");
   line("  for (int it = 0; it <= 30; ++it) {");
   line(fmt::format("    {} worst = zero;", R));
@@ -274,7 +386,7 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
                   P));
   line("    if (it == 30) break;");
   line(fmt::format("    {} step[4] = {{-F[0], -F[1], -F[2], -F[3]}};", R));
-  line(fmt::format("    if (!{}_sample_solve({}, J, step, &det)) break;", p, n));
+  line(fmt::format("    if (!{}_sample_solve(J, step)) break;", p));
   line(fmt::format("    const {} merit = {}_sample_merit(F);", R, p));
   line(fmt::format("    {} alpha = {};", R, L(1.0)));
   line("    int accepted = 0;");
@@ -290,7 +402,7 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
   // A direction; in the fit's pupil and angle variables, an angle below 90 degrees.
   line(fmt::format("      if (!(zt[{0}] * zt[{0}] + zt[{1}] * zt[{1}] < {2})) continue;", forward ? 2 : 0,
                    forward ? 3 : 1, L(lens.input.pupil_angle ? M_PI * M_PI / 4 : 1.0)));
-  line(fmt::format("      {}_sample_residual(zt, sensor, target, in, Ft, Jt, f, df);", p));
+  line(fmt::format("      {}_sample_residual(zt, sensor, target, in, Ft, Jt);", p));
   line(fmt::format("      const {} mt = {}_sample_merit(Ft);", R, p));
   line(
       fmt::format("      if (mt - mt == zero && mt < ({} - {} * alpha) * "
@@ -303,7 +415,11 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
       "v = 0; v < 4; ++v) J[k][v] = Jt[k][v]; }");
   line("  }");
   line("  if (!converged) return 1;");
-  line(fmt::format("  {}_sample_residual(z, sensor, target, in, F, J, f, df);", p));
+  line("  // F and J are those of z, the last point evaluated and accepted.");
+  if (forward)
+    line("  for (int k = 0; k < 4; ++k) in[k] = z[k];");
+  else
+    line("  in[2] = z[0]; in[3] = z[1];");
   line(
       "  // The rims and the transmittance, as the trace function sees the "
       "ray.");
@@ -330,24 +446,13 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
     line(
         "  // d(dx, dy at the sensor)/d(u, v) = K J^-1 [0 0; 0 0; r 0; 0 r], "
         "K the direction rows.");
-    line(
-        fmt::format("  {} cu[4] = {{zero, zero, radius, zero}}, cv[4] = "
-                    "{{zero, zero, zero, radius}}, Jc[4][4];",
-                    R));
-    line(
-        "  for (int k = 0; k < 4; ++k) for (int v = 0; v < 4; ++v) Jc[k][v] = "
-        "J[k][v];");
-    line(fmt::format("  if (!{}_sample_solve(4, Jc, cu, &det)) return 1;", p));
-    line(
-        "  for (int k = 0; k < 4; ++k) for (int v = 0; v < 4; ++v) Jc[k][v] = "
-        "J[k][v];");
-    line(fmt::format("  if (!{}_sample_solve(4, Jc, cv, &det)) return 1;", p));
-    line(fmt::format("  {} m[2][2];", R));
+    line(fmt::format("  {} cu[4] = {{zero, zero, radius, zero}}, cv[4] = {{zero, zero, zero, radius}};", R));
+    line(fmt::format("  if (!{}_sample_solve2(J, cu, cv)) return 1;", p));
+    line(fmt::format("  {} m[2][2], direction[2], K[2][4];", R));
+    line(fmt::format("  {}_sample_direction(in, direction, K);", p));
     line("  for (int e = 0; e < 2; ++e) {");
     line("    m[e][0] = m[e][1] = zero;");
-    line(
-        "    for (int v = 0; v < 4; ++v) { m[e][0] += df[2 + e][v] * cu[v]; "
-        "m[e][1] += df[2 + e][v] * cv[v]; }");
+    line("    for (int v = 0; v < 4; ++v) { m[e][0] += K[e][v] * cu[v]; m[e][1] += K[e][v] * cv[v]; }");
     line("  }");
     line(fmt::format("  *weight = {} * t * fabs(m[0][0] * m[1][1] - m[0][1] * m[1][0]);", L(M_PI)));
   } else {

@@ -32,10 +32,14 @@ namespace polyopt {
 ///     points: 5 reals (sensor x, y, stop u, v, lambda_nm), out: 7 (ray x, y,
 ///     dx, dy, weight, status, iterations).
 /// Without a stop it returns a comment saying so.
+/// `use_symmetry`: Newton evaluates the rotationally symmetric form when the lens has one
+/// (EmitOptions::use_symmetry), the ray's polynomials otherwise; both share their monomials
+/// between the values and the derivatives (compile/eval_plan.h, make_sum_plan).
 std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, const std::string& prefix,
-                          const std::string& macro);
+                          const std::string& macro, bool use_symmetry = true);
 /// The same for OpenCL C.
-std::string emit_sampling_opencl(const CompiledLens& lens, const std::string& prefix, const std::string& macro);
+std::string emit_sampling_opencl(const CompiledLens& lens, const std::string& prefix, const std::string& macro,
+                                 bool use_symmetry = true);
 /// The declarations of the sampling entry points, for the C target's header
 /// ("" without a stop).
 std::string sampling_declarations(const CompiledLens& lens, const Spelling& spelling, const std::string& prefix,

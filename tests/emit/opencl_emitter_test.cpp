@@ -272,7 +272,10 @@ TEST_CASE("opencl: every monomial is computed exactly once, from a lower one", "
     for (double density : {0.15, 0.5, 1.0}) {
       INFO("num_vars " << nv << ", density " << density);
       const CompiledLens lens = test_lens(nv, density, 3);
-      const std::string source = emit_opencl(lens);
+      // The trace function; the aperture sampler after it has its own monomials (checked below).
+      const std::string emitted = emit_opencl(lens);
+      const std::size_t sampler = emitted.find("// ---- Aperture sampling");
+      const std::string source = emitted.substr(0, sampler);
       const std::vector<Definition> defs = definitions(source, "TEST_LENS_REAL", nv);
       // Each defined once; each a lower one (a variable, or defined before) times one variable.
       std::map<std::vector<int>, std::size_t> defined;
@@ -304,6 +307,17 @@ TEST_CASE("opencl: every monomial is computed exactly once, from a lower one", "
         std::string name = "m";
         for (int x : entry.first) name += "_" + std::to_string(x);
         CHECK(count_of(source, " " + name + " = ") == 1);
+      }
+      // The sampler's Newton system computes each of its monomials once too, values and
+      // derivatives sharing them.
+      if (sampler != std::string::npos) {
+        const std::size_t begin = emitted.find("_sample_system(", sampler);
+        REQUIRE(begin != std::string::npos);
+        const std::string system = emitted.substr(begin, emitted.find("\n}\n", begin) - begin);
+        const std::vector<Definition> sampler_defs = definitions(system, "TEST_LENS_REAL", nv);
+        CHECK_FALSE(sampler_defs.empty());
+        std::set<std::vector<int>> once;
+        for (const Definition& d : sampler_defs) CHECK(once.insert(d.e).second);
       }
     }
   }

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <regex>
+#include <utility>
 #include <vector>
 
 #include "compile/compiler.h"
@@ -72,14 +73,19 @@ TEST_CASE("sampling emitter: the kernel agrees with ApertureSampler on PoCL", "[
             points.insert(points.end(), {fx * 18, fy * 12, u, v, c.wavelength_nm});
           }
     const int n = static_cast<int>(points.size() / 5);
-    for (bool dp : {true, false}) {
+    // Newton on the rotationally symmetric form (the default) and on the ray's polynomials.
+    for (auto [dp, symmetric] : {std::pair{true, true}, {false, true}, {true, false}}) {
       if (dp && !context.info().fp64) continue;
+      REQUIRE(c.symmetric.has_value());
       EmitOptions e;
       e.double_precision = dp;
+      e.use_symmetry = symmetric;
       const std::string source = emit_opencl(c, e);
+      CHECK((source.find("_sample_pair(") != std::string::npos) == symmetric);
       Kernel kernel = context.kernel(source, "-Werror", sanitize_identifier(c.name) + "_sample_rays");
       for (double scale : {1.0, 0.5}) {
-        INFO("reverse " << reverse << ", double " << dp << ", stop scale " << scale);
+        INFO("reverse " << reverse << ", double " << dp << ", symmetric form " << symmetric << ", stop scale "
+                        << scale);
         std::vector<double> result(7 * n);
         if (dp) {
           DeviceBuffer in = context.upload(points);
