@@ -33,7 +33,9 @@ LENS_REAL render_uniform(ulong seed, ulong pixel, ulong sample, uint dim) {
 // chart_pattern of scene.cpp.
 void render_chart(LENS_REAL cx, LENS_REAL cy, LENS_REAL f[3]) {
   const LENS_REAL white = LENS_LITERAL(0.8), black = LENS_LITERAL(0.03);
-  const LENS_REAL r = hypot(cx, cy);
+  // sqrt, not hypot: the chart's coordinates are of order 1, far from overflow, and PoCL's
+  // hypot was 5 % of the render.
+  const LENS_REAL r = sqrt(cx * cx + cy * cy);
   f[0] = f[1] = f[2] = white;
   if (r < LENS_LITERAL(0.22)) {
     const LENS_REAL v = sin(LENS_LITERAL(36.0) * atan2(cy, cx)) > LENS_LITERAL(0.0) ? white : black;
@@ -116,8 +118,10 @@ __kernel void lens_render(__global const LENS_REAL* primitives, int n_primitives
         -(((LENS_REAL)x + render_uniform(seed, pixel, s, 0)) / (LENS_REAL)width - mid) * sensor_w,
         (((LENS_REAL)y + render_uniform(seed, pixel, s, 1)) / (LENS_REAL)height - mid) * sensor_h};
     const LENS_REAL r = sqrt(render_uniform(seed, pixel, s, 2));
-    const LENS_REAL phi = LENS_LITERAL(6.283185307179586) * render_uniform(seed, pixel, s, 3);
-    const LENS_REAL stop[2] = {r * cos(phi), r * sin(phi)};
+    // cos and sin of 2 pi u as cospi and sinpi of 2 u: no argument reduction (4 % of the render
+    // with cos and sin).
+    const LENS_REAL turns = LENS_LITERAL(2.0) * render_uniform(seed, pixel, s, 3);
+    const LENS_REAL stop[2] = {r * cospi(turns), r * sinpi(turns)};
     for (int c = 0; c < channels; ++c) {
       LENS_REAL ray[4], weight;
       int iterations;

@@ -276,8 +276,10 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
         line("  }");
       }
       line(fmt::format("  regular &= fabs(a[{0}][{0}]) > {1};", c, L(0.0)));
+      // One division per pivot, its reciprocal reused (by the rows below and the back substitution).
+      line(fmt::format("  const {} inverse{} = {} / a[{}][{}];", R, c, L(1.0), c, c));
       for (int r = c + 1; r < size; ++r) {
-        line(fmt::format("  {{ const {} m = a[{}][{}] / a[{}][{}];", R, r, c, c, c));
+        line(fmt::format("  {{ const {} m = a[{}][{}] * inverse{};", R, r, c, c));
         for (int k = c + 1; k < size; ++k) line(fmt::format("    a[{0}][{1}] -= m * a[{2}][{1}];", r, k, c));
         for (const std::string& v : rhs) line(fmt::format("    {0}[{1}] -= m * {0}[{2}];", v, r, c));
         line("  }");
@@ -287,7 +289,7 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
       for (const std::string& v : rhs) {
         std::string e = fmt::format("  {}[{}] = ({}[{}]", v, r, v, r);
         for (int k = r + 1; k < size; ++k) e += fmt::format(" - a[{}][{}] * {}[{}]", r, k, v, k);
-        line(e + fmt::format(") / a[{0}][{0}];", r));
+        line(e + fmt::format(") * inverse{};", r));
       }
     line("  return regular;");
     line("}");
