@@ -4,11 +4,15 @@
 
 #include <catch2/catch.hpp>
 
+#include <array>
+#include <cmath>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "compile/evaluator.h"
 #include "compile/prescription.h"
+#include "compile/sampling.h"
 #include "emit/emitter.h"
 #include "emit/spelling.h"
 
@@ -138,6 +142,62 @@ TEST_CASE("eval plan: the count matches the operators of the emitted code", "[ev
       CHECK(ops.sqrt_div == static_cast<double>(occurrences(body, " / ") + occurrences(body, "sqrt(")));
       CHECK(ops.fma > 0);
     }
+  }
+}
+
+TEST_CASE("eval plan: make_sum_plan shares one monomial per exponent across values and derivatives", "[eval_plan]") {
+  CompileOptions o;
+  o.degree = 7;
+  const CompiledLens c = compile_lens(load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/double_gauss_50mm.json"), o);
+  REQUIRE(c.symmetric.has_value());
+  std::size_t stop = 0;
+  for (std::size_t a = 0; a < c.apertures.size(); ++a)
+    if (c.apertures[a].stop) stop = a;
+  for (bool symmetric : {true, false}) {
+    INFO("symmetric form " << symmetric);
+    // The aperture sampler's Newton system: two positions' polynomials and their derivatives.
+    std::vector<SparsePoly> polys;
+    if (symmetric) {
+      polys = {c.symmetric->position.a, c.symmetric->position.b, c.symmetric->apertures[stop].a,
+               c.symmetric->apertures[stop].b};
+    } else {
+      polys = {c.main[0], c.main[1], c.apertures[stop].x, c.apertures[stop].y};
+    }
+    const int slot_vars = polys[0].num_vars;
+    const std::size_t n_values = polys.size();
+    for (std::size_t k = 0; k < n_values; ++k)
+      for (int v = 0; v < (symmetric ? 3 : 4); ++v) polys.push_back(derivative(polys[k], v));
+    std::vector<const SparsePoly*> pointers;
+    for (const SparsePoly& p : polys) pointers.push_back(&p);
+    const SumPlan s = make_sum_plan(pointers, slot_vars, symmetric);
+    REQUIRE(s.sums.size() == polys.size());
+    // Each exponent once; each product a lower slot times one variable.
+    std::set<std::array<std::uint8_t, 5>> seen;
+    for (std::size_t i = 0; i < s.plan.monomials.size(); ++i) {
+      const PlanMonomial& m = s.plan.monomials[i];
+      CHECK(seen.insert(m.exponents).second);
+      if (i < s.plan.first_product()) continue;
+      CHECK(m.parent < i);
+      std::array<std::uint8_t, 5> e = s.plan.monomials[m.parent].exponents;
+      ++e[m.var];
+      CHECK(e == m.exponents);
+    }
+    // The sums reproduce the polynomials at a point (the monomials made as the plan says).
+    const double at[5] = {0.3, -0.2, 0.11, 0.07, 0.0};
+    std::vector<double> value(s.plan.monomials.size(), 1.0);
+    for (int v = 0; v < slot_vars; ++v) value[1 + v] = at[v];
+    for (std::size_t i = s.plan.first_product(); i < value.size(); ++i)
+      value[i] = value[s.plan.monomials[i].parent] * at[s.plan.monomials[i].var];
+    for (std::size_t k = 0; k < polys.size(); ++k) {
+      double sum = 0;
+      for (std::size_t t = 0; t < s.sums[k].slot.size(); ++t)
+        sum += s.sums[k].coefficient[t] * value[s.sums[k].slot[t]];
+      const double expected = polys[k].evaluate(at);
+      CHECK(std::abs(sum - expected) <= 1e-12 * (1 + std::abs(expected)));
+    }
+    // Counted: one multiply per product, every term after a chain's first a multiply-add.
+    const PlanOperations ops = count_operations(s, kEmittedArithmetic);
+    CHECK(ops.other >= static_cast<double>(s.plan.num_products()));
   }
 }
 
