@@ -12,10 +12,13 @@
 #include "cli/command.h"
 #include "cli/common.h"
 #include "compile/compiler.h"
+#include "compile/eval_plan.h"
 #include "compile/prescription.h"
 #include "compile/sampling.h"
 #include "render/image.h"
 #include "device/opencl_host.h"
+#include "emit/sampling_emitter.h"
+#include "emit/spelling.h"
 #include "render/device_renderer.h"
 #include "render/renderer.h"
 #include "render/scene.h"
@@ -113,6 +116,19 @@ struct RenderCommand final : Command {
                       : fmt::format(" ({:.3g} samples/s in the kernel) on {}",
                                     stats.samples / std::max(1e-9, stats.kernel_seconds), context->info().to_string()),
                options.exact ? "" : fmt::format(", {:.2f} Newton steps per sample", stats.mean_iterations));
+    if (!options.exact && !on_cpu) {
+      // What the lens costs each sample in the kernel, against one trace (as bench counts it):
+      // Newton evaluates once after the start and once per step, then the direction's Jacobian
+      // and one trace (the rims and the transmittance).
+      const SamplingOperations s = count_sampling_operations(compiled);
+      const double trace = count_operations(make_eval_plan(compiled), kEmittedArithmetic).flops();
+      fmt::print(stderr,
+                 "polyopt: flops (count_operations): {:.0f} per Newton evaluation, {:.0f} for the weight's "
+                 "Jacobian, {:.0f} per trace; a sample at {:.2f} steps about {:.0f}, {:.1f} traces\n",
+                 s.newton.flops(), s.direction.flops(), trace, stats.mean_iterations,
+                 (1 + stats.mean_iterations) * s.newton.flops() + s.direction.flops() + trace,
+                 ((1 + stats.mean_iterations) * s.newton.flops() + s.direction.flops() + trace) / trace);
+    }
     return 0;
   }
 };

@@ -45,6 +45,59 @@ DifferentiatedSums differentiated_sums(const std::vector<const SparsePoly*>& pol
   return d;
 }
 
+/// What the sampler evaluates. Newton reads the sensor position (forward) and the stop
+/// position, with their derivatives by the ray; the weight the direction's derivatives, once, at
+/// the solution. In the rotationally symmetric form (compile/symmetric_form.h) each position is
+/// a (x, y) + b (dx, dy) with a and b polynomials in the invariants, far fewer terms than the
+/// ray's polynomials.
+struct SamplerSystems {
+  bool symmetric = false;
+  int slot_vars = 4;
+  DifferentiatedSums newton, direction;
+};
+
+SamplerSystems sampler_systems(const CompiledLens& lens, int stop, bool use_symmetry) {
+  SamplerSystems s;
+  s.symmetric = use_symmetry && lens.symmetric.has_value();
+  s.slot_vars = s.symmetric ? lens.symmetric->num_invariants : lens.num_vars;
+  std::vector<const SparsePoly*> newton, direction;
+  if (s.symmetric) {
+    const RadialPair& stop_pair = lens.symmetric->apertures[static_cast<std::size_t>(stop)];
+    if (!lens.reverse) newton = {&lens.symmetric->position.a, &lens.symmetric->position.b};
+    newton.insert(newton.end(), {&stop_pair.a, &stop_pair.b});
+    direction = {&lens.symmetric->direction.a, &lens.symmetric->direction.b};
+  } else {
+    if (!lens.reverse) newton = {&lens.main[0], &lens.main[1]};
+    newton.insert(newton.end(), {&lens.apertures[stop].x, &lens.apertures[stop].y});
+    direction = {&lens.main[2], &lens.main[3]};
+  }
+  s.newton = differentiated_sums(newton, s.slot_vars, s.symmetric);
+  s.direction = differentiated_sums(direction, s.slot_vars, s.symmetric);
+  return s;
+}
+
+/// The operations of one system function as emitted: the invariants (symmetric) and dl where
+/// used, the products and sums, and per position the chain rule of _sample_pair: the gradients
+/// of a and b (8 x (two multiplies and a multiply-add)), the position (2 x (a multiply and a
+/// multiply-add)), its derivatives (8 x the same) and the 4 additions of a and b.
+PlanOperations system_operations(const DifferentiatedSums& d, bool symmetric, int num_vars) {
+  PlanOperations ops = count_operations(d.sums, kEmittedArithmetic);
+  const EvalPlan& plan = d.sums.plan;
+  if (symmetric)
+    for (int v = 0; v < 3; ++v)
+      if (plan.monomials[static_cast<std::size_t>(1 + v)].used) {
+        ops.other += 1;
+        ops.fma += 1;
+      }
+  if (num_vars == 5 && plan.monomials[static_cast<std::size_t>(plan.slot_vars)].used) ops.other += 1;
+  if (symmetric) {
+    const double positions = static_cast<double>(d.sums.sums.size() / (1 + static_cast<std::size_t>(d.n_diff)) / 2);
+    ops.fma += positions * (8 + 2 + 8);
+    ops.other += positions * (16 + 2 + 8 + 4);
+  }
+  return ops;
+}
+
 }  // namespace
 
 std::string emit_sampling_opencl(const CompiledLens& lens, const std::string& p, const std::string& P,
@@ -88,25 +141,11 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
   const int n = forward ? 4 : 2;      // unknowns
   const int first = forward ? 0 : 2;  // the first unknown input variable
   const int n_f = n;                  // positions Newton matches: forward sensor x, y and stop x, y
-  // Newton reads the sensor position (forward) and the stop position, with their derivatives
-  // by the ray; the weight the direction's derivatives, once, at the solution. In the
-  // rotationally symmetric form (compile/symmetric_form.h) each position is a (x, y) + b (dx, dy)
-  // with a and b polynomials in the invariants, far fewer terms than the ray's polynomials.
-  const bool symmetric = use_symmetry && lens.symmetric.has_value();
-  const int slot_vars = symmetric ? lens.symmetric->num_invariants : nv;
-  std::vector<const SparsePoly*> newton, direction;
-  if (symmetric) {
-    const RadialPair& stop_pair = lens.symmetric->apertures[static_cast<std::size_t>(stop)];
-    if (forward) newton = {&lens.symmetric->position.a, &lens.symmetric->position.b};
-    newton.insert(newton.end(), {&stop_pair.a, &stop_pair.b});
-    direction = {&lens.symmetric->direction.a, &lens.symmetric->direction.b};
-  } else {
-    if (forward) newton = {&lens.main[0], &lens.main[1]};
-    newton.insert(newton.end(), {&lens.apertures[stop].x, &lens.apertures[stop].y});
-    direction = {&lens.main[2], &lens.main[3]};
-  }
-  const DifferentiatedSums newton_sums = differentiated_sums(newton, slot_vars, symmetric);
-  const DifferentiatedSums direction_sums = differentiated_sums(direction, slot_vars, symmetric);
+  const SamplerSystems systems = sampler_systems(lens, stop, use_symmetry);
+  const bool symmetric = systems.symmetric;
+  const int slot_vars = systems.slot_vars;
+  const DifferentiatedSums& newton_sums = systems.newton;
+  const DifferentiatedSums& direction_sums = systems.direction;
 
   std::string out;
   auto line = [&out](const std::string& s) {
@@ -171,7 +210,7 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
             line(fmt::format("        {}{}", src.sum(d.at(static_cast<std::size_t>(2 * k + ab), e), "        "),
                              e < 3 ? "," : "};"));
         }
-        line(fmt::format("    {}_sample_pair(in, a, b, f + {}, df + {});", p, 2 * k, 2 * k));
+        line(fmt::format("    {}_sample_pair(in, a, b, &f[{}], &df[{}]);", p, 2 * k, 2 * k));
         line("  }");
       }
     } else {
@@ -512,6 +551,18 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
   if (*spelling.batch_close) line(spelling.batch_close);
   line("}");
   return out;
+}
+
+SamplingOperations count_sampling_operations(const CompiledLens& lens, bool use_symmetry) {
+  int stop = -1;
+  for (std::size_t a = 0; a < lens.apertures.size(); ++a)
+    if (lens.apertures[a].stop) stop = static_cast<int>(a);
+  if (stop < 0) return {};
+  const SamplerSystems systems = sampler_systems(lens, stop, use_symmetry);
+  SamplingOperations ops;
+  ops.newton = system_operations(systems.newton, systems.symmetric, lens.num_vars);
+  if (!lens.reverse) ops.direction = system_operations(systems.direction, systems.symmetric, lens.num_vars);
+  return ops;
 }
 
 }  // namespace polyopt

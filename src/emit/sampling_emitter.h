@@ -40,6 +40,16 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
 /// The same for OpenCL C.
 std::string emit_sampling_opencl(const CompiledLens& lens, const std::string& prefix, const std::string& macro,
                                  bool use_symmetry = true);
+/// What the emitted sampler's polynomial evaluations cost (count_operations' terms, as the
+/// sampler is emitted): `newton`, one evaluation of the residual's positions and their Jacobian
+/// (once after the start and once per Newton trial); `direction`, the direction's Jacobian for
+/// the weight, once per converged sample (forward lenses; zero for a reverse one). Zero
+/// without a stop.
+struct SamplingOperations {
+  PlanOperations newton, direction;
+};
+SamplingOperations count_sampling_operations(const CompiledLens& lens, bool use_symmetry = true);
+
 /// The declarations of the sampling entry points, for the C target's header
 /// ("" without a stop).
 std::string sampling_declarations(const CompiledLens& lens, const Spelling& spelling, const std::string& prefix,

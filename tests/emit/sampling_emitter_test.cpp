@@ -126,3 +126,58 @@ TEST_CASE("sampling emitter: the kernel agrees with ApertureSampler on PoCL", "[
     }
   }
 }
+
+namespace {
+/// The body of the emitted function `name`, without comments.
+std::string function_body(const std::string& source, const std::string& name) {
+  const std::size_t start = source.find(name + "(const");
+  const std::size_t end = source.find("\n}\n", start);
+  std::string body = source.substr(start, end - start);
+  return std::regex_replace(body, std::regex("//[^\n]*"), "");
+}
+std::size_t occurrences(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+}  // namespace
+
+TEST_CASE("sampling emitter: the operation count matches the emitted Newton system", "[sampling]") {
+  // Every binary multiply, add and subtract of the system functions is spelled with spaces
+  // around it, so counting them counts their flops; the chain rule of _sample_pair (a loop in
+  // the text) is counted per position: 18 multiply-adds and 30 other flops.
+  const Lens lens = lens_file("double_gauss_50mm.json");
+  for (bool spectral : {false, true}) {
+    CompileOptions o;
+    o.degree = 7;
+    o.spectral = spectral;
+    const CompiledLens c = compile_lens(lens, o);
+    double flops[2] = {0, 0};
+    for (bool symmetric : {true, false}) {
+      INFO("spectral " << spectral << ", symmetric form " << symmetric);
+      EmitOptions e;
+      e.prefix = "lens";
+      e.use_symmetry = symmetric;
+      const std::string source = emit_opencl(c, e);
+      const SamplingOperations ops = count_sampling_operations(c, symmetric);
+      int index = 0;
+      for (const char* name : {"lens_sample_system", "lens_sample_direction"}) {
+        const PlanOperations& counted = index++ == 0 ? ops.newton : ops.direction;
+        const std::string body = function_body(source, name);
+        const double positions = symmetric ? (std::string(name) == "lens_sample_system" ? 2 : 1) : 0;
+        const double text =
+            static_cast<double>(occurrences(body, " * ") + occurrences(body, " + ") + occurrences(body, " - "));
+        CHECK(2 * counted.fma + counted.other == text + positions * (2 * 18 + 30));
+        CHECK(counted.sqrt_div == 0);
+      }
+      flops[symmetric ? 0 : 1] = ops.newton.flops();
+    }
+    // The symmetric form's Newton system is several times cheaper than the ray's polynomials.
+    CHECK(4 * flops[0] < flops[1]);
+  }
+  // A reverse compile has no direction Jacobian to evaluate.
+  CompileOptions o;
+  o.degree = 5;
+  o.reverse = true;
+  CHECK(count_sampling_operations(compile_lens(lens, o)).direction.flops() == 0);
+}
