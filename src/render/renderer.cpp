@@ -11,6 +11,7 @@
 
 #include "base/error.h"
 #include "base/numbers.h"
+#include "base/parallel.h"
 #include "compile/sampling.h"
 #include "render/sample_rng.h"
 
@@ -62,32 +63,47 @@ void add_point_lights(Image& image, const RenderPlan& plan, const Lens& lens, co
   else
     poly = std::make_unique<ApertureSampler>(compiled);
   const int n = 256 * o.spp;
+  const unsigned threads = o.threads > 0 ? static_cast<unsigned>(o.threads) : hardware_threads();
+  struct Splat {
+    int x = -1, y = -1;     ///< the pixel; x = -1: the sample adds nothing
+    double irradiance = 0;  ///< times the light's colour
+  };
   const double pixel_area = plan.sensor_width_mm / plan.width * plan.sensor_height_mm / plan.height;
   for (std::size_t k = 0; k < lights.size(); ++k) {
     const ScenePrimitive& light = *lights[k];
     // Its own stream: the "pixel" index past every pixel of the picture.
     const std::uint64_t stream = (std::uint64_t{1} << 48) + k;
-    for (int c = 0; c < plan.channels; ++c)
-      for (int s = 0; s < n; ++s) {
-        const double r = std::sqrt(sample_uniform(o.seed, stream, s * plan.channels + c, 2));
-        const double phi = 2 * M_PI * sample_uniform(o.seed, stream, s * plan.channels + c, 3);
-        const double uv[2] = {r * std::cos(phi), r * std::sin(phi)};
-        const double at[2] = {light.centre[0], light.centre[1]};
-        const LightSample l = exact ? exact->trace_light(at, light.distance_mm, uv, plan.lambda_nm[c], o.stop_scale)
-                                    : poly->trace_light(at, light.distance_mm, uv, plan.lambda_nm[c], o.stop_scale);
-        if (!l.valid || !(l.weight > 0)) continue;
-        // Hidden by a plane or disc between the light and the lens.
-        const ScenePrimitive* hit = plan.scene.first_hit(l.ray[0], l.ray[1], l.ray[2], l.ray[3]);
-        if (hit && hit->distance_mm < light.distance_mm) continue;
-        // The pixel it lands in: pixel_sample's mapping inverted (the picture is upright).
-        const double px = (0.5 - l.sensor[0] / plan.sensor_width_mm) * plan.width;
-        const double py = (0.5 + l.sensor[1] / plan.sensor_height_mm) * plan.height;
-        if (!(px >= 0 && px < plan.width && py >= 0 && py < plan.height)) continue;
-        float* pixel = image.at(static_cast<int>(px), static_cast<int>(py));
-        const double e = l.weight / n / pixel_area * plan.norm;
+    for (int c = 0; c < plan.channels; ++c) {
+      // The light samples on all threads (each independent: the generator is counter-based),
+      // then splatted in sample order, so the picture does not depend on the threads.
+      std::vector<Splat> splats(static_cast<std::size_t>(n));
+      parallel_chunks(splats.size(), threads, 64, 256, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t s = begin; s < end; ++s) {
+          const std::uint64_t index = s * static_cast<std::uint64_t>(plan.channels) + static_cast<std::uint64_t>(c);
+          const double r = std::sqrt(sample_uniform(o.seed, stream, index, 2));
+          const double phi = 2 * M_PI * sample_uniform(o.seed, stream, index, 3);
+          const double uv[2] = {r * std::cos(phi), r * std::sin(phi)};
+          const double at[2] = {light.centre[0], light.centre[1]};
+          const LightSample l = exact ? exact->trace_light(at, light.distance_mm, uv, plan.lambda_nm[c], o.stop_scale)
+                                      : poly->trace_light(at, light.distance_mm, uv, plan.lambda_nm[c], o.stop_scale);
+          if (!l.valid || !(l.weight > 0)) continue;
+          // Hidden by a plane or disc between the light and the lens.
+          const ScenePrimitive* hit = plan.scene.first_hit(l.ray[0], l.ray[1], l.ray[2], l.ray[3]);
+          if (hit && hit->distance_mm < light.distance_mm) continue;
+          // The pixel it lands in: pixel_sample's mapping inverted (the picture is upright).
+          const double px = (0.5 - l.sensor[0] / plan.sensor_width_mm) * plan.width;
+          const double py = (0.5 + l.sensor[1] / plan.sensor_height_mm) * plan.height;
+          if (!(px >= 0 && px < plan.width && py >= 0 && py < plan.height)) continue;
+          splats[s] = {static_cast<int>(px), static_cast<int>(py), l.weight / n / pixel_area * plan.norm};
+        }
+      });
+      for (const Splat& splat : splats) {
+        if (splat.x < 0) continue;
+        float* pixel = image.at(splat.x, splat.y);
         for (int ch = 0; ch < 3; ++ch)
-          if (plan.channels == 1 || ch == c) pixel[ch] += static_cast<float>(e * light.rgb[ch]);
+          if (plan.channels == 1 || ch == c) pixel[ch] += static_cast<float>(splat.irradiance * light.rgb[ch]);
       }
+    }
   }
 }
 

@@ -53,7 +53,8 @@ RenderPlan plan_render(const Lens& lens, const CompiledLens& compiled, const Ren
 /// counter-based generator, its own stream), trace_light from the light through each (the exact
 /// one with options.exact) to the sensor, flux weight x intensity / samples / pixel area added to
 /// the pixel it lands in, times plan.norm; rays that a nearer plane or disc blocks add nothing.
-/// 256 x spp stop points per light and wavelength. A reverse compile without --exact is an Error.
+/// 256 x spp stop points per light and wavelength, on options.threads threads (0: all), splatted
+/// in sample order. A reverse compile without --exact is an Error.
 void add_point_lights(Image& image, const RenderPlan& plan, const Lens& lens, const CompiledLens& compiled,
                       const RenderOptions& options);
 

@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <vector>
 
 #include "base/error.h"
 #include "compile/compiler.h"
@@ -162,6 +163,25 @@ TEST_CASE("render: a point light (light-traced) carries the flux of a disc light
   double flux_cpu = 0;
   for (float v : b_cpu.rgb) flux_cpu += double(v);
   CHECK(std::abs(flux_cpu / 3 / flux_b - 1) < 0.05);
+  // The light samples run on all threads and are splatted in sample order: one, two or three
+  // threads make the same picture, to the bit.
+  auto lights_on = [&](int threads) {
+    RenderOptions t = o;
+    t.threads = threads;
+    const RenderPlan plan = plan_render(lens, c, t);
+    Image lights;
+    lights.width = plan.width;
+    lights.height = plan.height;
+    lights.rgb.assign(3 * static_cast<std::size_t>(plan.width) * plan.height, 0.f);
+    add_point_lights(lights, plan, lens, c, t);
+    return lights.rgb;
+  };
+  const std::vector<float> one = lights_on(1);
+  CHECK(lights_on(2) == one);
+  CHECK(lights_on(3) == one);
+  double flux_one = 0;
+  for (float v : one) flux_one += double(v);
+  CHECK(std::abs(flux_one / 3 / flux_b - 1) < 0.05);
   // A plane in front hides it.
   ScenePrimitive wall;
   wall.distance_mm = 1000;
