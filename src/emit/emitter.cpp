@@ -447,7 +447,7 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.trace_function();
       g.batch_function();
       if (!lens.ghosts.empty()) g.ghost_functions();
-      return {{".cl", g.out + emit_sampling(lens, spelling, prefix, g.P)}};
+      return {{".cl", g.out + emit_sampling(lens, spelling, prefix, g.P, options.use_symmetry)}};
     case Target::cuda:
       g.line("#pragma once");
       g.line("#include <math.h>");
@@ -458,7 +458,7 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.trace_function();
       g.batch_function();
       if (!lens.ghosts.empty()) g.ghost_functions();
-      return {{".cuh", g.out + emit_sampling(lens, spelling, prefix, g.P)}};
+      return {{".cuh", g.out + emit_sampling(lens, spelling, prefix, g.P, options.use_symmetry)}};
     case Target::c: {
       // The header: the types and declarations; the source: the same code as the other targets.
       const std::string guard = g.P + "_POLYOPT_H";
@@ -503,7 +503,7 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
       g.trace_function();
       g.batch_function();
       if (!lens.ghosts.empty()) g.ghost_functions();
-      return {header, {".c", g.out + emit_sampling(lens, spelling, prefix, g.P)}};
+      return {header, {".c", g.out + emit_sampling(lens, spelling, prefix, g.P, options.use_symmetry)}};
     }
   }
   return {};
