@@ -174,10 +174,22 @@ struct BenchCommand final : Command {
       exact_float =
           device_rate([&](DeviceTimings* t) { trace_exact_device(context, reference.lens, batch, to, true, t); });
       poly = device_rate([&](DeviceTimings* t) { trace_polynomial_device(context, c, batch, false, t); });
+      // The same arithmetic on vector types, kKernelLanes rays per work item: interleaved as
+      // above, and as structure of arrays.
+      json poly_lanes = device_rate([&](DeviceTimings* t) {
+        trace_polynomial_device(context, c, batch, false, t, RayLayout::interleaved_lanes);
+      });
+      json poly_soa =
+          device_rate([&](DeviceTimings* t) { trace_polynomial_device(context, c, batch, false, t, RayLayout::soa); });
       j["device"] = context.info().to_string();
       const PeakRates float_peak = measure_opencl_peaks(context, false);
       device_peak["opencl_float"] = peak_json(float_peak);
       add_roofline(poly, kernel_ops, kernel_bytes, float_peak, "opencl_float");
+      add_roofline(poly_lanes, kernel_ops, kernel_bytes, float_peak, "opencl_float");
+      add_roofline(poly_soa, kernel_ops, kernel_bytes, float_peak, "opencl_float");
+      poly_lanes["rays_per_work_item"] = poly_soa["rays_per_work_item"] = kKernelLanes;
+      j["polynomial_kernel_float_lanes"] = poly_lanes;
+      j["polynomial_kernel_float_soa"] = poly_soa;
       add_roofline(exact_float, exact_ops, exact_bytes(sizeof(float)), float_peak, "opencl_float");
       if (context.info().fp64) {
         const PeakRates double_peak = measure_opencl_peaks(context, true);
@@ -299,6 +311,10 @@ struct BenchCommand final : Command {
       print_roofline(exact_float);
       line("polynomial kernel, float", poly);
       print_roofline(poly);
+      line("  on vectors, interleaved", j["polynomial_kernel_float_lanes"]);
+      print_roofline(j["polynomial_kernel_float_lanes"]);
+      line("  on vectors, SoA", j["polynomial_kernel_float_soa"]);
+      print_roofline(j["polynomial_kernel_float_soa"]);
       fmt::print("    polynomial / exact: {:.2f}x (double exact), {:.2f}x (float exact)\n",
                  j["speedup_vs_exact_double"].get<double>(), j["speedup_vs_exact_float"].get<double>());
     }

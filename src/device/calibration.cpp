@@ -22,22 +22,35 @@ constexpr std::size_t kStreamElements = std::size_t(1) << 23;  // per array: 32 
 // ---- OpenCL ---------------------------------------------------------------------------------
 
 // Sixteen chains of multiply-adds and eight of divisions per work item, four steps of each in
-// every iteration of a loop. In straight-line code the kernel compiler scheduled the chains one
-// after another (each then waits on its own latency); within an iteration they interleave. PoCL
-// vectorises the loop across the work items, as it does the generated kernels. The results are
-// written so that nothing is optimised away.
+// every iteration of a loop, on vectors of LANES reals (the device's native vector width). In
+// straight-line code the kernel compiler scheduled the chains one after another (each then
+// waits on its own latency); within an iteration they interleave. On scalars PoCL 3 packed the
+// chains of one work item into one vector before it vectorised across work items, and then did
+// not vectorise across them: the chains waited on each other's latency and the "peak" was a
+// third of what the generated lanes kernels reach. Written on vectors as wide as the
+// hardware's, each chain fills a vector register by itself. The results are written so that
+// nothing is optimised away.
 constexpr const char* kCalibrationSource = R"CL(
 #ifdef CALIBRATE_DOUBLE
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable
-typedef double real;
+#define REAL double
 #else
-typedef float real;
+#define REAL float
+#endif
+typedef REAL real;
+#define CAT_(a, b) a##b
+#define CAT(a, b) CAT_(a, b)
+#if LANES > 1
+typedef CAT(REAL, LANES) vec;
+#define STORE(v, i, p) CAT(vstore, LANES)(v, i, p)
+#else
+typedef real vec;
+#define STORE(v, i, p) (p)[i] = (v)
 #endif
 #define CHAINS16(M) M(0) M(1) M(2) M(3) M(4) M(5) M(6) M(7) M(8) M(9) M(10) M(11) M(12) M(13) M(14) M(15)
 #define CHAINS8(M) M(0) M(1) M(2) M(3) M(4) M(5) M(6) M(7)
 #define TIMES4(S) S S S S
-#define TIMES8(S) S S S S S S S S
-#define DECLARE(k) real x##k = (real)(i % 7 + k) * (real)0.01;
+#define DECLARE(k) vec x##k = (vec)((real)(i % 7 + k) * (real)0.01);
 #define FMA(k) x##k = x##k * a + b;
 #define DIVIDE(k) x##k = b / (x##k + a);
 #define ADD(k) + x##k
@@ -48,7 +61,7 @@ __kernel void fma_chains(__global real* out, real a, real b, int steps) {
   for (int s = 0; s < steps; ++s) {
     TIMES4(CHAINS16(FMA))
   }
-  out[i] = (real)0 CHAINS16(ADD);
+  STORE((vec)0 CHAINS16(ADD), i, out);
 }
 
 __kernel void division_chains(__global real* out, real a, real b, int steps) {
@@ -57,7 +70,7 @@ __kernel void division_chains(__global real* out, real a, real b, int steps) {
   for (int s = 0; s < steps; ++s) {
     TIMES4(CHAINS8(DIVIDE))
   }
-  out[i] = (real)0 CHAINS8(ADD);
+  STORE((vec)0 CHAINS8(ADD), i, out);
 }
 
 __kernel void triad(__global real* a, __global const real* b, __global const real* c, real s) {
@@ -71,10 +84,11 @@ constexpr double kFmaPerItem = 16 * 4 * kSteps, kDivisionsPerItem = 8 * 4 * kSte
 /// The best rate (operations per second) of `kernel`, `per_item` operations per work item, its
 /// work items doubled until a run takes kTargetMs.
 template <class Real>
-double chain_rate(OpenCLContext& context, Kernel& kernel, double per_item, Real a, Real b) {
+double chain_rate(OpenCLContext& context, Kernel& kernel, double per_item, Real a, Real b, unsigned lanes) {
   constexpr std::size_t kGroup = 64;  // as the polynomial kernel runs
+  per_item *= lanes;
   for (std::size_t items = 64 * kGroup;; items *= 2) {
-    const DeviceBuffer out = context.create_buffer(items * sizeof(Real), CL_MEM_WRITE_ONLY);
+    const DeviceBuffer out = context.create_buffer(items * lanes * sizeof(Real), CL_MEM_WRITE_ONLY);
     kernel.set_args(out, a, b, kSteps);
     double ms = context.run(kernel, items, kGroup);
     if (ms < kTargetMs && items < (std::size_t(1) << 26)) continue;
@@ -84,15 +98,23 @@ double chain_rate(OpenCLContext& context, Kernel& kernel, double per_item, Real 
 }
 
 template <class Real>
-PeakRates opencl_peaks(OpenCLContext& context, const char* real_name, const std::string& options) {
+PeakRates opencl_peaks(OpenCLContext& context, const char* real_name, std::string options) {
+  // The device's native vector width for the type: 16 floats on AVX-512, 1 on most GPUs.
+  cl_uint lanes = 1;
+  const cl::Device device = context.queue().getInfo<CL_QUEUE_DEVICE>();
+  check_cl(device.getInfo(
+               sizeof(Real) == 8 ? CL_DEVICE_NATIVE_VECTOR_WIDTH_DOUBLE : CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT, &lanes),
+           "clGetDeviceInfo");
+  if (lanes != 2 && lanes != 4 && lanes != 8 && lanes != 16) lanes = 1;
+  options += fmt::format(" -DLANES={}", lanes);
   PeakRates peak;
-  peak.where = fmt::format("OpenCL {}, {}", context.info().to_string(), real_name);
+  peak.where = fmt::format("OpenCL {}, {}, vectors of {}", context.info().to_string(), real_name, lanes);
   Kernel fma = context.kernel(kCalibrationSource, options, "fma_chains");
   Kernel division = context.kernel(kCalibrationSource, options, "division_chains");
   Kernel triad = context.kernel(kCalibrationSource, options, "triad");
   // x -> 0.999 x + 0.001 and x -> 1 / (x + 1) stay near 1 and 0.6: no overflow, no subnormals.
-  peak.fma_per_second = chain_rate<Real>(context, fma, kFmaPerItem, Real(0.999), Real(0.001));
-  peak.divisions_per_second = chain_rate<Real>(context, division, kDivisionsPerItem, Real(1), Real(1));
+  peak.fma_per_second = chain_rate<Real>(context, fma, kFmaPerItem, Real(0.999), Real(0.001), lanes);
+  peak.divisions_per_second = chain_rate<Real>(context, division, kDivisionsPerItem, Real(1), Real(1), lanes);
 
   const std::vector<Real> ones(kStreamElements, Real(1));
   const DeviceBuffer b = context.upload(ones), c = context.upload(ones);

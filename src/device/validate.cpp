@@ -9,45 +9,48 @@ namespace polyopt {
 
 std::vector<TraceResult> trace_polynomial_device(OpenCLContext& device, const CompiledLens& compiled,
                                                  const std::vector<RayIn>& rays, bool double_precision,
-                                                 DeviceTimings* timings) {
+                                                 DeviceTimings* timings, RayLayout layout) {
   EmitOptions eo;
   eo.prefix = "lens";
   eo.double_precision = double_precision;
   const std::string source = emit_opencl(compiled, eo);
-  Kernel kernel = device.kernel(source, "-cl-std=CL1.2", "lens_trace_rays");
+  static const char* const kKernels[3] = {"lens_trace_rays", "lens_trace_rays_lanes", "lens_trace_soa"};
+  Kernel kernel = device.kernel(source, "-cl-std=CL1.2", kKernels[static_cast<int>(layout)]);
   DeviceTimings t;
   t.build_ms = kernel.build_ms();
   const std::size_t n = rays.size();
   std::vector<TraceResult> out(n);
   if (n == 0) return out;
+  // Where real k of ray i is in the buffers: interleaved (5 in, 6 out per ray) or in planes of n.
+  const bool soa = layout == RayLayout::soa;
+  auto in_at = [&](std::size_t i, std::size_t k) { return soa ? k * n + i : 5 * i + k; };
+  auto out_at = [&](std::size_t i, std::size_t k) { return soa ? k * n + i : 6 * i + k; };
   // Upload in the kernel's real type, run, read back.
   auto run = [&](auto zero) {
     using Real = decltype(zero);
     std::vector<Real> in(5 * n);
     for (std::size_t i = 0; i < n; ++i) {
-      in[5 * i + 0] = static_cast<Real>(rays[i].x);
-      in[5 * i + 1] = static_cast<Real>(rays[i].y);
-      in[5 * i + 2] = static_cast<Real>(rays[i].dx);
-      in[5 * i + 3] = static_cast<Real>(rays[i].dy);
-      in[5 * i + 4] = static_cast<Real>(rays[i].lambda_nm);
+      const double v[5] = {rays[i].x, rays[i].y, rays[i].dx, rays[i].dy, rays[i].lambda_nm};
+      for (std::size_t k = 0; k < 5; ++k) in[in_at(i, k)] = static_cast<Real>(v[k]);
     }
     DeviceBuffer bin = device.upload(in, &t);
     DeviceBuffer bout = device.create_buffer(6 * n * sizeof(Real), CL_MEM_WRITE_ONLY);
     kernel.set_args(bin, bout, static_cast<cl_int>(n));
-    // Whole work-groups of 64 rays, so the implementation can vectorise across them (the kernel
-    // ignores the work items past the last ray).
-    const std::size_t group = 64, global = (n + group - 1) / group * group;
-    t.kernel_ms += device.run(kernel, global, group);
+    // One work item per ray in whole work-groups of 64, so the implementation can vectorise
+    // across them; the lanes kernels take kKernelLanes rays per work item, in groups of 8 (the
+    // kernels ignore the work items past the last ray).
+    const std::size_t per_item = layout == RayLayout::interleaved ? 1 : kKernelLanes;
+    const std::size_t group = per_item == 1 ? 64 : 8, items = (n + per_item - 1) / per_item;
+    t.kernel_ms += device.run(kernel, (items + group - 1) / group * group, group);
     const std::vector<Real> res = device.read<Real>(bout, 6 * n, &t);
     for (std::size_t i = 0; i < n; ++i) {
-      const Real* r = &res[6 * i];
       TraceResult& o = out[i];
-      if (r[5] != Real(0)) {
-        o.x = r[0];
-        o.y = r[1];
-        o.dx = r[2];
-        o.dy = r[3];
-        o.transmittance = r[4];
+      if (res[out_at(i, 5)] != Real(0)) {
+        o.x = res[out_at(i, 0)];
+        o.y = res[out_at(i, 1)];
+        o.dx = res[out_at(i, 2)];
+        o.dy = res[out_at(i, 3)];
+        o.transmittance = res[out_at(i, 4)];
         o.reason = BlockReason::none;
       } else {
         o.reason = BlockReason::rim;  // the generated kernel reports passed or blocked only

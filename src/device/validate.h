@@ -38,9 +38,18 @@ struct ValidationReport {
 /// Compiles `lens`, builds the standard rays, runs both kernels on `device`, compares.
 ValidationReport validate_lens(const Lens& lens, const ValidateOptions& options, OpenCLContext& device);
 
-/// Runs the generated kernel of `compiled` over `rays` on `device`.
+/// Which of the generated batch kernels runs (emit/emitter.h): PREFIX_trace_rays (one work item
+/// per interleaved ray), PREFIX_trace_rays_lanes (the same layout, PREFIX_LANES rays per work
+/// item on vector types) or PREFIX_trace_soa (structure of arrays, PREFIX_LANES per work item).
+enum class RayLayout { interleaved, interleaved_lanes, soa };
+
+/// Rays per work item of the lanes kernels as the device code is built here (PREFIX_LANES).
+inline constexpr std::size_t kKernelLanes = 16;
+
+/// Runs the generated kernel of `compiled` (`layout`'s) over `rays` on `device`.
 std::vector<TraceResult> trace_polynomial_device(OpenCLContext& device, const CompiledLens& compiled,
                                                  const std::vector<RayIn>& rays, bool double_precision,
-                                                 DeviceTimings* timings = nullptr);
+                                                 DeviceTimings* timings = nullptr,
+                                                 RayLayout layout = RayLayout::interleaved);
 
 }  // namespace polyopt

@@ -65,6 +65,14 @@ struct Generator {
   std::string trace_signature() const {
     return fmt::format("int {}_trace(const {} in[5], {} out[4], {}* transmittance)", p, R, R, R);
   }
+  std::string lanes_signature() const {
+    return fmt::format("{0}_MASKV {1}_trace_lanes(const {0}_REALV in[5], {0}_REALV out[4], {0}_REALV* transmittance)",
+                       P, p);
+  }
+  std::string lanes_kernel_signature(const char* name) const {
+    return fmt::format("__kernel void {}_{}(__global const {}* rays_in, __global {}* rays_out, int n_rays)", p, name, R,
+                       R);
+  }
   std::string batch_signature() const {
     const std::string space = spelling.buffer_space, restrict = restrict_pointer();
     return fmt::format("{} {}_trace_rays({}const {}* {}rays_in, {}{}* {}rays_out, int n_rays)", spelling.batch_head, p,
@@ -74,8 +82,10 @@ struct Generator {
 
   void header_comment();
   void real_type();
-  void trace_function();
+  void lane_types();
+  void trace_function(bool lanes = false);
   void batch_function();
+  void lane_kernels();
 };
 
 void Generator::header_comment() {
@@ -126,6 +136,18 @@ void Generator::header_comment() {
     case Target::opencl:
       line("//     one work item per ray; rays_in: 5 reals per ray, rays_out: 6 (x, y, dx, dy, transmittance,");
       line("//     valid = 1 or 0).");
+      line(fmt::format("//   {};", lanes_kernel_signature("trace_soa")));
+      line("//     structure of arrays: rays_in is 5 planes of n_rays reals (x..., y..., dx..., dy..., lambda_nm...),");
+      line("//     rays_out 6 (x, y, dx, dy, transmittance, valid).");
+      line(fmt::format("//   {};", lanes_kernel_signature("trace_rays_lanes")));
+      line("//     the layout of trace_rays.");
+      line(fmt::format(
+          "//     Both trace {0}_LANES rays per work item (launch at least (n_rays + {0}_LANES - 1) / {0}_LANES;", P));
+      line("//     more are harmless) on OpenCL vector types, the same arithmetic as trace_rays: the form for");
+      line("//     CPU devices, whose compilers vectorise it whatever the lens; trace_rays suits GPUs.");
+      line(fmt::format("//   {};", lanes_signature()));
+      line(fmt::format("//     {}_trace on {}_LANES rays, for kernels of your own; a lane's mask is -1 when it passes.",
+                       p, P));
       break;
     case Target::cuda:
       line("//     one thread per ray (any 1-D grid of at least n_rays threads, e.g. blocks of 256);");
@@ -160,26 +182,38 @@ void Generator::real_type() {
   line("#endif");
 }
 
-void Generator::trace_function() {
+void Generator::trace_function(bool lanes) {
   const int nv = lens.num_vars;
   static const char* const kVariableNames[4] = {"x", "y", "dx", "dy"};
-  line("// Marks a ray as blocked.");
-  // Inlined into the caller: the OpenCL compiler vectorises the work-item loop across rays only
-  // without a call (PoCL does not vectorise across one), and so does a C compiler's loop.
-  line(fmt::format("{} int {}_blocked({} out[4], {}* transmittance) {{", spelling.helper, p, R, R));
-  line(fmt::format("  out[0] = out[1] = out[2] = out[3] = ({})NAN;", R));
-  line(fmt::format("  *transmittance = ({})NAN;", R));
-  line("  return 0;");
-  line("}");
-  line("");
+  // The lanes form is the same text on vectors of P_LANES rays (OpenCL C's vector types): the
+  // declarations change type, and the blocked rays are selected instead of returned early.
+  const std::string real = lanes ? P + "_REALV" : R;
+  if (lanes) {
+    line(fmt::format("// {}_trace on {}_LANES rays at once, as vectors: the lanes whose mask is 0 are blocked (NaN).",
+                     p, P));
+    // An OpenCL compiler for a CPU may pack the one-ray function's independent sums into short
+    // vectors (PoCL 3 does, before it vectorises across work items), after which the work-item
+    // loop is not vectorised at all; written on vectors, every lane is a ray whatever it does.
+  } else {
+    line("// Marks a ray as blocked.");
+    // Inlined into the caller: the OpenCL compiler vectorises the work-item loop across rays only
+    // without a call (PoCL does not vectorise across one), and so does a C compiler's loop.
+    line(fmt::format("{} int {}_blocked({} out[4], {}* transmittance) {{", spelling.helper, p, real, real));
+    line(fmt::format("  out[0] = out[1] = out[2] = out[3] = ({})NAN;", real));
+    line(fmt::format("  *transmittance = ({})NAN;", real));
+    line("  return 0;");
+    line("}");
+    line("");
+  }
 
-  line(fmt::format("{}{}{} {{", spelling.entry, *spelling.entry ? " " : "", trace_signature()));
+  line(fmt::format("{}{}{} {{", spelling.entry, *spelling.entry ? " " : "",
+                   lanes ? lanes_signature() : trace_signature()));
   // A fit in the pupil and angle variables (InputVariables) checks the ray as given, then
   // changes to them: the polynomials below are functions of x, y, dx, dy.
   const bool changed = plan.input.pupil_angle;
   const std::string ray = changed ? "ray_" : "";
-  for (int v = 0; v < 4; ++v) line(fmt::format("  const {} {}{} = in[{}];", R, ray, kVariableNames[v], v));
-  if (nv == 5) line(fmt::format("  const {} dl = in[4] - {};", R, src.literal(lens.wavelength_nm)));
+  for (int v = 0; v < 4; ++v) line(fmt::format("  const {} {}{} = in[{}];", real, ray, kVariableNames[v], v));
+  if (nv == 5) line(fmt::format("  const {} dl = in[4] - {};", real, src.literal(lens.wavelength_nm)));
   line("");
   line("  // The input must be a ray.");
   // v - v == 0 exactly when v is finite (NaN and infinities give NaN): plain arithmetic, which
@@ -189,19 +223,20 @@ void Generator::trace_function() {
   if (nv == 5) finite += " && " + is_finite("dl");
   // Without early returns: every work item runs the same instructions, so an implementation
   // can vectorise across rays (PoCL on the CPU does); a blocked ray only clears `pass`.
-  line(fmt::format("  int pass = ({0}) && {1}dx * {1}dx + {1}dy * {1}dy < {2};", finite, ray, src.literal(1.0)));
+  line(fmt::format("  {0} pass = ({1}) && {2}dx * {2}dx + {2}dy * {2}dy < {3};", lanes ? P + "_MASKV" : "int", finite,
+                   ray, src.literal(1.0)));
   if (changed) {
     line("");
     line(fmt::format("  // The fit's variables: the ray on the entrance-pupil plane {} mm after the first vertex,",
                      number_literal(plan.input.pupil_mm)));
     line("  // and its direction scaled to its angle from the axis (asin(s)/s, by its series near the axis).");
-    line(fmt::format("  const {} s2 = ray_dx * ray_dx + ray_dy * ray_dy, s = sqrt(s2);", R));
-    line(fmt::format("  const {} to_pupil = {} / sqrt({} - s2);", R, src.literal(plan.input.pupil_mm),
+    line(fmt::format("  const {} s2 = ray_dx * ray_dx + ray_dy * ray_dy, s = sqrt(s2);", real));
+    line(fmt::format("  const {} to_pupil = {} / sqrt({} - s2);", real, src.literal(plan.input.pupil_mm),
                      src.literal(1.0)));
-    line(fmt::format("  const {} g = s > {} ? asin(s) / s : {} + s2 * {};", R, src.literal(1e-4), src.literal(1.0),
+    line(fmt::format("  const {} g = s > {} ? asin(s) / s : {} + s2 * {};", real, src.literal(1e-4), src.literal(1.0),
                      src.literal(1.0 / 6.0)));
-    line(fmt::format("  const {} x = ray_x + to_pupil * ray_dx, y = ray_y + to_pupil * ray_dy;", R));
-    line(fmt::format("  const {} dx = g * ray_dx, dy = g * ray_dy;", R));
+    line(fmt::format("  const {} x = ray_x + to_pupil * ray_dx, y = ray_y + to_pupil * ray_dy;", real));
+    line(fmt::format("  const {} dx = g * ray_dx, dy = g * ray_dy;", real));
   }
 
   if (plan.symmetric) {
@@ -209,12 +244,12 @@ void Generator::trace_function() {
     line("  // The lens is rotationally symmetric: every output depends on the invariants of the ray.");
     static const char* const kInvariants[3] = {"rho = x * x + y * y", "mu = dx * dx + dy * dy", "nu = x * dx + y * dy"};
     for (int v = 0; v < 3; ++v)
-      if (plan.monomials[1 + v].used) line(fmt::format("  const {} {};", R, kInvariants[v]));
+      if (plan.monomials[1 + v].used) line(fmt::format("  const {} {};", real, kInvariants[v]));
   }
   const char* what = plan.symmetric ? "invariant" : "variable";
   auto products = [&](std::size_t first, std::size_t last) {
     for (std::size_t i = first; i < last; ++i)
-      line(fmt::format("  const {} {} = {} * {};", R, src.slot_name(i), src.slot_name(plan.monomials[i].parent),
+      line(fmt::format("  const {} {} = {} * {};", real, src.slot_name(i), src.slot_name(plan.monomials[i].parent),
                        src.slot_name(1 + plan.monomials[i].var)));
   };
   const std::size_t first = plan.first_product(), middle = first + plan.aperture_products;
@@ -240,17 +275,17 @@ void Generator::trace_function() {
       const std::string r2 = src.literal(ap.radius * ap.radius);
       std::string position2;
       if (plan.symmetric) {
-        line(fmt::format("    const {} a = {};", R, src.sum(ap.a, "        ")));
-        line(fmt::format("    const {} b = {};", R, src.sum(ap.b, "        ")));
+        line(fmt::format("    const {} a = {};", real, src.sum(ap.a, "        ")));
+        line(fmt::format("    const {} b = {};", real, src.sum(ap.b, "        ")));
         position2 = fmt::format("a * a * rho + {} * a * b * nu + b * b * mu", src.literal(2.0));
       } else {
-        line(fmt::format("    const {} ax = {};", R, src.sum(ap.a, "        ")));
-        line(fmt::format("    const {} ay = {};", R, src.sum(ap.b, "        ")));
+        line(fmt::format("    const {} ax = {};", real, src.sum(ap.a, "        ")));
+        line(fmt::format("    const {} ay = {};", real, src.sum(ap.b, "        ")));
         position2 = "ax * ax + ay * ay";
       }
       if (obscured) {
         // The obscuration is the inner test on the same position: outside the disc, inside the rim.
-        line(fmt::format("    const {} r2 = {};", R, position2));
+        line(fmt::format("    const {} r2 = {};", real, position2));
         line(fmt::format("    pass &= r2 <= {};", r2));
         line(fmt::format("    pass &= r2 >= {};", src.literal(ap.obscuration * ap.obscuration)));
       } else {
@@ -271,21 +306,35 @@ void Generator::trace_function() {
   if (plan.symmetric) {
     static const char* const kCoefficients[4] = {"pa", "pb", "da", "db"};
     for (int k = 0; k < 4; ++k)
-      line(fmt::format("  const {} {} = {};", R, kCoefficients[k], src.sum(plan.outputs[k], "        ")));
-    line(fmt::format("  const {} out_x = pa * x + pb * dx;", R));
-    line(fmt::format("  const {} out_y = pa * y + pb * dy;", R));
-    line(fmt::format("  const {} out_dx = da * x + db * dx;", R));
-    line(fmt::format("  const {} out_dy = da * y + db * dy;", R));
-    line(fmt::format("  const {} out_t = {};", R, src.sum(plan.outputs[4], "        ")));
+      line(fmt::format("  const {} {} = {};", real, kCoefficients[k], src.sum(plan.outputs[k], "        ")));
+    line(fmt::format("  const {} out_x = pa * x + pb * dx;", real));
+    line(fmt::format("  const {} out_y = pa * y + pb * dy;", real));
+    line(fmt::format("  const {} out_dx = da * x + db * dx;", real));
+    line(fmt::format("  const {} out_dy = da * y + db * dy;", real));
+    line(fmt::format("  const {} out_t = {};", real, src.sum(plan.outputs[4], "        ")));
   } else {
     static const char* const kOutputs[4] = {"out_x", "out_y", "out_dx", "out_dy"};
     for (int k = 0; k < 4; ++k)
-      line(fmt::format("  const {} {} = {};", R, kOutputs[k], src.sum(plan.outputs[k], "      ")));
-    line(fmt::format("  const {} out_t = {};", R, src.sum(plan.outputs[4], "      ")));
+      line(fmt::format("  const {} {} = {};", real, kOutputs[k], src.sum(plan.outputs[k], "      ")));
+    line(fmt::format("  const {} out_t = {};", real, src.sum(plan.outputs[4], "      ")));
   }
   // A blocked or non-finite ray is NaN, else the outputs.
-  line(fmt::format("  if (!pass || !({} && {} && {} && {} && {}) ||", is_finite("out_x"), is_finite("out_y"),
-                   is_finite("out_dx"), is_finite("out_dy"), is_finite("out_t")));
+  const std::string output_finite = fmt::format("{} && {} && {} && {} && {}", is_finite("out_x"), is_finite("out_y"),
+                                                is_finite("out_dx"), is_finite("out_dy"), is_finite("out_t"));
+  if (lanes) {
+    // select(a, b, mask) is b in the lanes whose mask is set (-1), a elsewhere.
+    line(fmt::format("  pass = pass && ({}) && out_dx * out_dx + out_dy * out_dy < {};", output_finite,
+                     src.literal(1.0)));
+    line(fmt::format("  const {} blocked = ({})(NAN);", real, real));
+    static const char* const kOut[5] = {"out[0]", "out[1]", "out[2]", "out[3]", "*transmittance"};
+    static const char* const kValue[5] = {"out_x", "out_y", "out_dx", "out_dy", "out_t"};
+    for (int k = 0; k < 5; ++k) line(fmt::format("  {} = select(blocked, {}, pass);", kOut[k], kValue[k]));
+    line("  return pass;");
+    line("}");
+    line("");
+    return;
+  }
+  line(fmt::format("  if (!pass || !({}) ||", output_finite));
   line(fmt::format("      out_dx * out_dx + out_dy * out_dy >= {})", src.literal(1.0)));
   line(fmt::format("    return {}_blocked(out, transmittance);", p));
   line("  out[0] = out_x;");
@@ -296,6 +345,81 @@ void Generator::trace_function() {
   line("  return 1;");
   line("}");
   line("");
+}
+
+void Generator::lane_types() {
+  line("");
+  line(fmt::format("// The lanes form: {0}_LANES rays per work item (2, 4, 8 or 16; default 16, one AVX-512", P));
+  line(fmt::format("// vector of floats); {0}_MASK is the integer type of {0}_REAL's size.", P));
+  line(fmt::format("#ifndef {}_LANES", P));
+  line(fmt::format("#define {}_LANES 16", P));
+  line("#endif");
+  line(fmt::format("#ifndef {}_MASK", P));
+  line(fmt::format("#define {}_MASK {}", P, options.double_precision ? "long" : "int"));
+  line("#endif");
+  line(fmt::format("#define {0}_CAT_(a, b) a##b", P));
+  line(fmt::format("#define {0}_CAT(a, b) {0}_CAT_(a, b)", P));
+  line(fmt::format("#define {0}_REALV {0}_CAT({0}_REAL, {0}_LANES)", P));
+  line(fmt::format("#define {0}_MASKV {0}_CAT({0}_MASK, {0}_LANES)", P));
+  line("");
+}
+
+void Generator::lane_kernels() {
+  // Both kernels: work item g traces rays LANES g .. LANES g + LANES - 1; a last, partial group
+  // is traced one ray at a time, so that no lane reads or writes past n_rays.
+  auto kernel = [&](const char* name, const char* layout, const std::string& load, const std::string& store) {
+    line(layout);
+    line(lanes_kernel_signature(name) + " {");
+    line("  const size_t g = get_global_id(0), n = n_rays > 0 ? (size_t)n_rays : 0;");
+    line(fmt::format("  const size_t first = g * {}_LANES;", P));
+    line("  if (first >= n) return;");
+    line(fmt::format("  if (first + {}_LANES <= n) {{", P));
+    line(fmt::format("    {0}_REALV in[5], out[4], transmittance;", P));
+    line(load);
+    line(fmt::format("    const {0}_MASKV valid = {1}_trace_lanes(in, out, &transmittance);", P, p));
+    line(fmt::format("    const {0}_REALV flag = select(({0}_REALV)({1}), ({0}_REALV)({2}), valid);", P,
+                     src.literal(0.0), src.literal(1.0)));
+    line(store);
+    line("    return;");
+    line("  }");
+    line(fmt::format("  for (size_t i = first; i < n; ++i) {{"));
+    line(fmt::format("    {} in[5], out[4], transmittance;", R));
+    line(std::string(name) == "trace_soa" ? "    for (int k = 0; k < 5; ++k) in[k] = rays_in[k * n + i];"
+                                          : "    for (int k = 0; k < 5; ++k) in[k] = rays_in[5 * i + k];");
+    line(fmt::format("    const int valid = {}_trace(in, out, &transmittance);", p));
+    line(fmt::format("    const {} o[6] = {{out[0], out[1], out[2], out[3], transmittance, valid ? {} : {}}};", R,
+                     src.literal(1.0), src.literal(0.0)));
+    line(std::string(name) == "trace_soa" ? "    for (int k = 0; k < 6; ++k) rays_out[k * n + i] = o[k];"
+                                          : "    for (int k = 0; k < 6; ++k) rays_out[6 * i + k] = o[k];");
+    line("  }");
+    line("}");
+    line("");
+  };
+  const std::string vload = fmt::format("{}_CAT(vload, {}_LANES)", P, P),
+                    vstore = fmt::format("{}_CAT(vstore, {}_LANES)", P, P);
+  kernel("trace_soa",
+         "// Structure of arrays: rays_in holds 5 planes of n_rays reals (all x, then all y, dx, dy, lambda_nm),\n"
+         "// rays_out 6 (x, y, dx, dy, transmittance, valid = 1 or 0).",
+         fmt::format("    for (int k = 0; k < 5; ++k) in[k] = {}(g, rays_in + k * n);", vload),
+         fmt::format("    for (int k = 0; k < 4; ++k) {}(out[k], g, rays_out + k * n);\n"
+                     "    {}(transmittance, g, rays_out + 4 * n);\n"
+                     "    {}(flag, g, rays_out + 5 * n);",
+                     vstore, vstore, vstore));
+  // Interleaved rays go through private arrays: one ray's reals apart in memory, one lane apart
+  // in the vectors (the compiler turns the copies into shuffles or stores and loads).
+  kernel("trace_rays_lanes", "// Interleaved as lens_trace_rays (5 reals per ray in, 6 out), LANES rays per work item.",
+         fmt::format("    {0} lanes_in[5][{1}_LANES];\n"
+                     "    for (int j = 0; j < {1}_LANES; ++j)\n"
+                     "      for (int k = 0; k < 5; ++k) lanes_in[k][j] = rays_in[5 * (first + j) + k];\n"
+                     "    for (int k = 0; k < 5; ++k) in[k] = {2}(0, lanes_in[k]);",
+                     R, P, vload),
+         fmt::format("    {0} lanes_out[6][{1}_LANES];\n"
+                     "    for (int k = 0; k < 4; ++k) {2}(out[k], 0, lanes_out[k]);\n"
+                     "    {2}(transmittance, 0, lanes_out[4]);\n"
+                     "    {2}(flag, 0, lanes_out[5]);\n"
+                     "    for (int j = 0; j < {1}_LANES; ++j)\n"
+                     "      for (int k = 0; k < 6; ++k) rays_out[6 * (first + j) + k] = lanes_out[k][j];",
+                     R, P, vstore));
 }
 
 void Generator::batch_function() {
@@ -355,8 +479,12 @@ std::vector<EmittedFile> emit_target(const CompiledLens& lens, Target target, co
     case Target::opencl:
       g.real_type();
       g.line("");
+      g.lane_types();
       g.trace_function();
       g.batch_function();
+      g.line("");
+      g.trace_function(true);
+      g.lane_kernels();
       return {{".cl", g.out + emit_sampling(lens, spelling, prefix, g.P)}};
     case Target::cuda:
       g.line("#pragma once");

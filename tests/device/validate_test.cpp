@@ -128,3 +128,54 @@ TEST_CASE("corpus regression: every fitted lens within its limits", "[pocl][corp
     check_run(name, "fit", entry.at("fit"), o, config.at("rays").get<int>());
   }
 }
+
+TEST_CASE("the lanes kernels (interleaved and structure of arrays) give the one-ray kernel's results", "[pocl]") {
+  // The same arithmetic on vectors: every ray bit for bit as trace_rays gives it, blocked rays
+  // included, and the last, partial group of rays (traced one at a time) too.
+  struct Case {
+    const char* lens;
+    int degree;
+    bool spectral, fit, double_precision;
+  };
+  for (const Case& k :
+       {Case{"double_gauss_50mm.json", 5, false, false, false}, Case{"double_gauss_50mm.json", 9, false, false, false},
+        Case{"anamorphic.json", 5, false, false, false}, Case{"cooke_triplet.json", 7, true, false, true},
+        Case{"tessar.json", 5, false, true, false}}) {
+    INFO(k.lens << " degree " << k.degree << (k.spectral ? " spectral" : "") << (k.fit ? " fit" : "")
+                << (k.double_precision ? " double" : " float"));
+    const Lens lens = load_lens(lens_path(k.lens));
+    CompileOptions o;
+    o.degree = k.degree;
+    o.spectral = k.spectral;
+    o.fit = k.fit;
+    const CompiledLens c = compile_lens(lens, o);
+    std::vector<RayIn> rays = standard_rays(lens, ray_set_options_for(c, 1500)).rays;
+    // Rays the kernel must block as well: not finite, or no direction.
+    rays.push_back(RayIn{NAN, 0, 0, 0, c.wavelength_nm});
+    rays.push_back(RayIn{0, 0, 1, 0.5, c.wavelength_nm});
+    if (rays.size() % kKernelLanes == 0) rays.pop_back();
+    REQUIRE(rays.size() % kKernelLanes != 0);
+    const auto one = trace_polynomial_device(device(), c, rays, k.double_precision);
+    const auto lanes =
+        trace_polynomial_device(device(), c, rays, k.double_precision, nullptr, RayLayout::interleaved_lanes);
+    const auto soa = trace_polynomial_device(device(), c, rays, k.double_precision, nullptr, RayLayout::soa);
+    std::size_t passed = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+      INFO("ray " << i);
+      for (const auto* other : {&lanes, &soa}) {
+        const TraceResult& a = one[i];
+        const TraceResult& b = (*other)[i];
+        REQUIRE(a.valid() == b.valid());
+        if (!a.valid()) continue;
+        CHECK(a.x == b.x);
+        CHECK(a.y == b.y);
+        CHECK(a.dx == b.dx);
+        CHECK(a.dy == b.dy);
+        CHECK(a.transmittance == b.transmittance);
+      }
+      passed += one[i].valid();
+    }
+    CHECK(!one[rays.size() - 1].valid());
+    CHECK(passed > rays.size() / 3);
+  }
+}
