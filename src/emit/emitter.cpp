@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <cstdint>
+#include <map>
 
 #include "base/error.h"
 #include "compile/eval_plan.h"
@@ -41,6 +42,77 @@ std::size_t nonzero_terms(const SparsePoly& p) {
   std::size_t n = 0;
   for (double c : p.coefficients) n += c != 0;
   return n;
+}
+
+/// A vector of 16 lanes being assembled: the expression, and for each lane it has so far the
+/// element of the expression that holds it.
+struct LaneParts {
+  std::string expr;
+  std::map<int, int> element;  // lane -> element
+};
+
+/// Lines declaring `temp`N temporaries (of type `vector`, shuffle masks of type `mask`) that
+/// assemble a 16-lane vector from `parts` (whose lanes are disjoint) by a tree of shuffle2 of
+/// two vectors each; returns the expression of the result, lane t in element t.
+std::string shuffle_tree(std::vector<LaneParts> parts, const std::string& vector, const std::string& mask,
+                         const std::string& temp, std::vector<std::string>& lines) {
+  constexpr int kLanes = 16;
+  auto shuffle = [&](const LaneParts& a, const LaneParts* b) {
+    std::string indices;
+    LaneParts merged;
+    for (int t = 0; t < kLanes; ++t) {
+      int index = 0;  // a lane neither part has: any element
+      if (a.element.count(t)) {
+        index = a.element.at(t);
+      } else if (b && b->element.count(t)) {
+        index = kLanes + b->element.at(t);
+      }
+      if (a.element.count(t) || (b && b->element.count(t))) merged.element[t] = t;
+      indices += fmt::format("{}{}", t ? ", " : "", index);
+    }
+    merged.expr = fmt::format("{}{}", temp, lines.size());
+    lines.push_back(fmt::format("    const {} {} = shuffle2({}, {}, ({})({}));", vector, merged.expr, a.expr,
+                                b ? b->expr : a.expr, mask, indices));
+    return merged;
+  };
+  while (parts.size() > 1) {
+    std::vector<LaneParts> next;
+    for (std::size_t i = 0; i < parts.size(); i += 2)
+      next.push_back(i + 1 < parts.size() ? shuffle(parts[i], &parts[i + 1]) : parts[i]);
+    parts = next;
+  }
+  for (int t = 0; t < kLanes; ++t)
+    if (!parts[0].element.count(t) || parts[0].element.at(t) != t) return shuffle(parts[0], nullptr).expr;
+  return parts[0].expr;
+}
+
+/// The transposition between interleaved rays (`reals` per ray, 16 rays in `reals` vectors of
+/// 16, as loaded) and one vector per real (lane j = ray j), by shuffles: to_lanes from the
+/// interleaved source[v] into target[k], else from the lanes source[k] into interleaved target[v].
+std::vector<std::string> transpose16(int reals, bool to_lanes, const std::string& vector, const std::string& mask,
+                                     const std::string& source_name, const std::string& target_name) {
+  constexpr int kLanes = 16;
+  std::vector<std::string> lines;
+  for (int target = 0; target < reals; ++target) {
+    // The parts of the target vector, one per source vector that holds some of its lanes.
+    std::vector<LaneParts> parts(static_cast<std::size_t>(reals));
+    for (int t = 0; t < kLanes; ++t) {
+      // Element e of the interleaved reals is real e % reals of ray e / reals.
+      const int e = to_lanes ? reals * t + target : kLanes * target + t;
+      const int source = to_lanes ? e / kLanes : e % reals, element = to_lanes ? e % kLanes : e / reals;
+      parts[static_cast<std::size_t>(source)].element[t] = element;
+    }
+    std::vector<LaneParts> used;
+    for (int v = 0; v < reals; ++v)
+      if (!parts[static_cast<std::size_t>(v)].element.empty()) {
+        parts[static_cast<std::size_t>(v)].expr = fmt::format("{}[{}]", source_name, v);
+        used.push_back(parts[static_cast<std::size_t>(v)]);
+      }
+    const std::string result =
+        shuffle_tree(used, vector, mask, fmt::format("{}{}_", to_lanes ? "in" : "out", target), lines);
+    lines.push_back(fmt::format("    {}[{}] = {};", target_name, target, result));
+  }
+  return lines;
 }
 
 /// Everything one file of generated code needs to know, and its text.
@@ -361,6 +433,7 @@ void Generator::lane_types() {
   line(fmt::format("#define {0}_CAT(a, b) {0}_CAT_(a, b)", P));
   line(fmt::format("#define {0}_REALV {0}_CAT({0}_REAL, {0}_LANES)", P));
   line(fmt::format("#define {0}_MASKV {0}_CAT({0}_MASK, {0}_LANES)", P));
+  line(fmt::format("#define {0}_UMASKV {0}_CAT(u, {0}_MASKV)", P));
   line("");
 }
 
@@ -407,19 +480,39 @@ void Generator::lane_kernels() {
                      vstore, vstore, vstore));
   // Interleaved rays go through private arrays: one ray's reals apart in memory, one lane apart
   // in the vectors (the compiler turns the copies into shuffles or stores and loads).
+  // Interleaved rays: one ray's reals apart in memory, one lane apart in the vectors. With 16
+  // lanes, whole vectors are loaded and transposed by shuffles (the compiler's permutes); for
+  // other widths, through private arrays.
+  std::string load16, store16;
+  for (const std::string& l : transpose16(5, true, P + "_REALV", P + "_UMASKV", "loaded", "in")) load16 += l + "\n";
+  for (const std::string& l : transpose16(6, false, P + "_REALV", P + "_UMASKV", "results", "stored"))
+    store16 += l + "\n";
   kernel("trace_rays_lanes", "// Interleaved as lens_trace_rays (5 reals per ray in, 6 out), LANES rays per work item.",
-         fmt::format("    {0} lanes_in[5][{1}_LANES];\n"
+         fmt::format("#if {1}_LANES == 16\n"
+                     "    {1}_REALV loaded[5];\n"
+                     "    for (int v = 0; v < 5; ++v) loaded[v] = vload16(v, rays_in + 5 * first);\n"
+                     "{3}"
+                     "#else\n"
+                     "    {0} lanes_in[5][{1}_LANES];\n"
                      "    for (int j = 0; j < {1}_LANES; ++j)\n"
                      "      for (int k = 0; k < 5; ++k) lanes_in[k][j] = rays_in[5 * (first + j) + k];\n"
-                     "    for (int k = 0; k < 5; ++k) in[k] = {2}(0, lanes_in[k]);",
-                     R, P, vload),
-         fmt::format("    {0} lanes_out[6][{1}_LANES];\n"
+                     "    for (int k = 0; k < 5; ++k) in[k] = {2}(0, lanes_in[k]);\n"
+                     "#endif",
+                     R, P, vload, load16),
+         fmt::format("#if {1}_LANES == 16\n"
+                     "    {1}_REALV stored[6];\n"
+                     "    const {1}_REALV results[6] = {{out[0], out[1], out[2], out[3], transmittance, flag}};\n"
+                     "{3}"
+                     "    for (int v = 0; v < 6; ++v) vstore16(stored[v], v, rays_out + 6 * first);\n"
+                     "#else\n"
+                     "    {0} lanes_out[6][{1}_LANES];\n"
                      "    for (int k = 0; k < 4; ++k) {2}(out[k], 0, lanes_out[k]);\n"
                      "    {2}(transmittance, 0, lanes_out[4]);\n"
                      "    {2}(flag, 0, lanes_out[5]);\n"
                      "    for (int j = 0; j < {1}_LANES; ++j)\n"
-                     "      for (int k = 0; k < 6; ++k) rays_out[6 * (first + j) + k] = lanes_out[k][j];",
-                     R, P, vstore));
+                     "      for (int k = 0; k < 6; ++k) rays_out[6 * (first + j) + k] = lanes_out[k][j];\n"
+                     "#endif",
+                     R, P, vstore, store16));
 }
 
 void Generator::batch_function() {
