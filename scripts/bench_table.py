@@ -5,7 +5,9 @@ Usage: python3 scripts/bench_table.py [build/polyopt] [lens.json ...]
 (default lenses: the double Gauss, the Cooke triplet and the Tessar of lenses/).
 Compile times: median of 5 runs; throughputs: median of 5 kernel runs over 1,000,000 rays at
 degree 5; one-thread CPU figures per second of the thread's CPU time, two-thread ones by the
-wall clock. The roofline table: each kernel's operations and bytes per ray, its bound from the
+wall clock. The polynomial kernels: PREFIX_trace_rays (one work item per ray) and the lanes
+kernels PREFIX_trace_rays_lanes and PREFIX_trace_soa (16 rays per work item on vector types); the
+double Gauss's also at degree 9. The roofline table: each kernel's operations and bytes per ray, its bound from the
 peaks measured by bench's calibration kernels, and the fraction of it reached.
 """
 import json, os, subprocess, sys
@@ -22,6 +24,7 @@ def bench(path, *extra):
     return json.loads(out.stdout)
 
 results = [bench(p) for p in lenses]
+degree9 = bench(lenses[0], "--degree", "9", "--max-degree", "3")
 spectral = bench(lenses[0], "--spectral", "--max-degree", "15", "--repeat", "3", "--rays", "200000")
 
 def compile_ms(r, degree):
@@ -39,6 +42,10 @@ rows = [
     ("exact tracer kernel, double", lambda r: rate(r["exact_kernel_double"]["rays_per_second"])),
     ("exact tracer kernel, float", lambda r: rate(r["exact_kernel_float"]["rays_per_second"])),
     ("polynomial kernel, float", lambda r: rate(r["polynomial_kernel_float"]["rays_per_second"])),
+    ("polynomial kernel on vectors of 16 rays, interleaved (trace_rays_lanes)",
+     lambda r: rate(r["polynomial_kernel_float_lanes"]["rays_per_second"])),
+    ("polynomial kernel on vectors of 16 rays, SoA (trace_soa)",
+     lambda r: rate(r["polynomial_kernel_float_soa"]["rays_per_second"])),
     ("polynomial / exact (double, float)", lambda r: f"{r['speedup_vs_exact_double']:.1f}x, {r['speedup_vs_exact_float']:.1f}x"),
     ("CPU BatchEvaluator, one thread", lambda r: rate(r["cpu_evaluate"]["rays_per_second"])),
     ("CPU BatchEvaluator, two threads (wall clock)", lambda r: f"{rate(r['cpu_evaluate_threads']['rays_per_second'])}, "
@@ -51,6 +58,8 @@ for label, f in rows:
 
 kernels = [
     ("polynomial kernel, float", "polynomial_kernel_float"),
+    ("polynomial kernel, vectors of 16, interleaved", "polynomial_kernel_float_lanes"),
+    ("polynomial kernel, vectors of 16, SoA", "polynomial_kernel_float_soa"),
     ("exact tracer kernel, double (estimated ops)", "exact_kernel_double"),
     ("exact tracer kernel, float (estimated ops)", "exact_kernel_float"),
     ("CPU BatchEvaluator, one thread", "cpu_evaluate"),
@@ -69,6 +78,11 @@ print("| | " + " | ".join(names) + " |")
 print("|---|" + "---|" * len(names))
 for label, key in kernels:
     print(f"| {label} | " + " | ".join(roofline(r[key]) for r in results) + " |")
+print(f"\n{degree9['lens']} at degree {degree9['degree']}:\n")
+print("| | rays/s | roofline |")
+print("|---|---|---|")
+for label, key in kernels[:3]:
+    print(f"| {label} | {rate(degree9[key]['rays_per_second'])} | {roofline(degree9[key])} |")
 print("\nMeasured peaks (bench's calibration kernels, best of 5):\n")
 print("| | multiply-adds/s | divisions/s | bytes/s |")
 print("|---|---|---|---|")
