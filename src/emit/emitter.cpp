@@ -51,11 +51,12 @@ struct LaneParts {
   std::map<int, int> element;  // lane -> element
 };
 
-/// Lines declaring `temp`N temporaries (of type `vector`, shuffle masks of type `mask`) that
-/// assemble a 16-lane vector from `parts` (whose lanes are disjoint) by a tree of shuffle2 of
-/// two vectors each; returns the expression of the result, lane t in element t.
-std::string shuffle_tree(std::vector<LaneParts> parts, const std::string& vector, const std::string& mask,
-                         const std::string& temp, std::vector<std::string>& lines) {
+/// Lines declaring `temp`N temporaries (of type `vector`) that assemble a 16-lane vector from
+/// `parts` (whose lanes are disjoint) by a tree of shuffles of two vectors each (clang's
+/// __builtin_shufflevector: constant indices, whatever the real type); returns the expression of
+/// the result, lane t in element t.
+std::string shuffle_tree(std::vector<LaneParts> parts, const std::string& vector, const std::string& temp,
+                         std::vector<std::string>& lines) {
   constexpr int kLanes = 16;
   auto shuffle = [&](const LaneParts& a, const LaneParts* b) {
     std::string indices;
@@ -71,8 +72,8 @@ std::string shuffle_tree(std::vector<LaneParts> parts, const std::string& vector
       indices += fmt::format("{}{}", t ? ", " : "", index);
     }
     merged.expr = fmt::format("{}{}", temp, lines.size());
-    lines.push_back(fmt::format("    const {} {} = shuffle2({}, {}, ({})({}));", vector, merged.expr, a.expr,
-                                b ? b->expr : a.expr, mask, indices));
+    lines.push_back(fmt::format("    const {} {} = __builtin_shufflevector({}, {}, {});", vector, merged.expr, a.expr,
+                                b ? b->expr : a.expr, indices));
     return merged;
   };
   while (parts.size() > 1) {
@@ -89,7 +90,7 @@ std::string shuffle_tree(std::vector<LaneParts> parts, const std::string& vector
 /// The transposition between interleaved rays (`reals` per ray, 16 rays in `reals` vectors of
 /// 16, as loaded) and one vector per real (lane j = ray j), by shuffles: to_lanes from the
 /// interleaved source[v] into target[k], else from the lanes source[k] into interleaved target[v].
-std::vector<std::string> transpose16(int reals, bool to_lanes, const std::string& vector, const std::string& mask,
+std::vector<std::string> transpose16(int reals, bool to_lanes, const std::string& vector,
                                      const std::string& source_name, const std::string& target_name) {
   constexpr int kLanes = 16;
   std::vector<std::string> lines;
@@ -108,8 +109,7 @@ std::vector<std::string> transpose16(int reals, bool to_lanes, const std::string
         parts[static_cast<std::size_t>(v)].expr = fmt::format("{}[{}]", source_name, v);
         used.push_back(parts[static_cast<std::size_t>(v)]);
       }
-    const std::string result =
-        shuffle_tree(used, vector, mask, fmt::format("{}{}_", to_lanes ? "in" : "out", target), lines);
+    const std::string result = shuffle_tree(used, vector, fmt::format("{}{}_", to_lanes ? "in" : "out", target), lines);
     lines.push_back(fmt::format("    {}[{}] = {};", target_name, target, result));
   }
   return lines;
@@ -138,7 +138,7 @@ struct Generator {
     return fmt::format("int {}_trace(const {} in[5], {} out[4], {}* transmittance)", p, R, R, R);
   }
   std::string lanes_signature() const {
-    return fmt::format("{0}_MASKV {1}_trace_lanes(const {0}_REALV in[5], {0}_REALV out[4], {0}_REALV* transmittance)",
+    return fmt::format("{0}_REALV {1}_trace_lanes(const {0}_REALV in[5], {0}_REALV out[4], {0}_REALV* transmittance)",
                        P, p);
   }
   std::string lanes_kernel_signature(const char* name) const {
@@ -218,8 +218,10 @@ void Generator::header_comment() {
       line("//     more are harmless) on OpenCL vector types, the same arithmetic as trace_rays: the form for");
       line("//     CPU devices, whose compilers vectorise it whatever the lens; trace_rays suits GPUs.");
       line(fmt::format("//   {};", lanes_signature()));
-      line(fmt::format("//     {}_trace on {}_LANES rays, for kernels of your own; a lane's mask is -1 when it passes.",
-                       p, P));
+      line(
+          fmt::format("//     {}_trace on {}_LANES rays, for kernels of your own; it returns 1 in the lanes that pass, "
+                      "0 elsewhere.",
+                      p, P));
       break;
     case Target::cuda:
       line("//     one thread per ray (any 1-D grid of at least n_rays threads, e.g. blocks of 256);");
@@ -261,8 +263,9 @@ void Generator::trace_function(bool lanes) {
   // declarations change type, and the blocked rays are selected instead of returned early.
   const std::string real = lanes ? P + "_REALV" : R;
   if (lanes) {
-    line(fmt::format("// {}_trace on {}_LANES rays at once, as vectors: the lanes whose mask is 0 are blocked (NaN).",
-                     p, P));
+    line(fmt::format(
+        "// {}_trace on {}_LANES rays at once, as vectors: 1 in the lanes that pass, 0 (and NaN) in the others.", p,
+        P));
     // An OpenCL compiler for a CPU may pack the one-ray function's independent sums into short
     // vectors (PoCL 3 does, before it vectorises across work items), after which the work-item
     // loop is not vectorised at all; written on vectors, every lane is a ray whatever it does.
@@ -295,8 +298,23 @@ void Generator::trace_function(bool lanes) {
   if (nv == 5) finite += " && " + is_finite("dl");
   // Without early returns: every work item runs the same instructions, so an implementation
   // can vectorise across rays (PoCL on the CPU does); a blocked ray only clears `pass`.
-  line(fmt::format("  {0} pass = ({1}) && {2}dx * {2}dx + {2}dy * {2}dy < {3};", lanes ? P + "_MASKV" : "int", finite,
-                   ray, src.literal(1.0)));
+  const std::string input_ok =
+      fmt::format("({}) && {}dx * {}dx + {}dy * {}dy < {}", finite, ray, ray, ray, ray, src.literal(1.0));
+  // The lanes form keeps `pass` as reals, 1 or 0 per lane: select() takes the comparisons'
+  // integer vectors, whose type follows the real type (int or long lanes), so that the code
+  // needs no name for it and a renderer may define the real type as it likes.
+  auto clear_unless = [&](const std::string& condition, const std::string& indent) {
+    if (lanes)
+      line(fmt::format("{}pass = select(zero, pass, {});", indent, condition));
+    else
+      line(fmt::format("{}pass &= {};", indent, condition));
+  };
+  if (lanes) {
+    line(fmt::format("  const {0} zero = ({0})({1}), one = ({0})({2});", real, src.literal(0.0), src.literal(1.0)));
+    line(fmt::format("  {} pass = select(zero, one, {});", real, input_ok));
+  } else {
+    line(fmt::format("  int pass = {};", input_ok));
+  }
   if (changed) {
     line("");
     line(fmt::format("  // The fit's variables: the ray on the entrance-pupil plane {} mm after the first vertex,",
@@ -358,10 +376,10 @@ void Generator::trace_function(bool lanes) {
       if (obscured) {
         // The obscuration is the inner test on the same position: outside the disc, inside the rim.
         line(fmt::format("    const {} r2 = {};", real, position2));
-        line(fmt::format("    pass &= r2 <= {};", r2));
-        line(fmt::format("    pass &= r2 >= {};", src.literal(ap.obscuration * ap.obscuration)));
+        clear_unless(fmt::format("r2 <= {}", r2), "    ");
+        clear_unless(fmt::format("r2 >= {}", src.literal(ap.obscuration * ap.obscuration)), "    ");
       } else {
-        line(fmt::format("    pass &= {} <= {};", position2, r2));
+        clear_unless(fmt::format("{} <= {}", position2, r2), "    ");
       }
       line("  }");
     }
@@ -395,12 +413,11 @@ void Generator::trace_function(bool lanes) {
                                                 is_finite("out_dx"), is_finite("out_dy"), is_finite("out_t"));
   if (lanes) {
     // select(a, b, mask) is b in the lanes whose mask is set (-1), a elsewhere.
-    line(fmt::format("  pass = pass && ({}) && out_dx * out_dx + out_dy * out_dy < {};", output_finite,
-                     src.literal(1.0)));
+    clear_unless(fmt::format("({}) && out_dx * out_dx + out_dy * out_dy < {}", output_finite, src.literal(1.0)), "  ");
     line(fmt::format("  const {} blocked = ({})(NAN);", real, real));
     static const char* const kOut[5] = {"out[0]", "out[1]", "out[2]", "out[3]", "*transmittance"};
     static const char* const kValue[5] = {"out_x", "out_y", "out_dx", "out_dy", "out_t"};
-    for (int k = 0; k < 5; ++k) line(fmt::format("  {} = select(blocked, {}, pass);", kOut[k], kValue[k]));
+    for (int k = 0; k < 5; ++k) line(fmt::format("  {} = select(blocked, {}, pass == one);", kOut[k], kValue[k]));
     line("  return pass;");
     line("}");
     line("");
@@ -422,18 +439,13 @@ void Generator::trace_function(bool lanes) {
 void Generator::lane_types() {
   line("");
   line(fmt::format("// The lanes form: {0}_LANES rays per work item (2, 4, 8 or 16; default 16, one AVX-512", P));
-  line(fmt::format("// vector of floats); {0}_MASK is the integer type of {0}_REAL's size.", P));
+  line("// vector of floats).");
   line(fmt::format("#ifndef {}_LANES", P));
   line(fmt::format("#define {}_LANES 16", P));
-  line("#endif");
-  line(fmt::format("#ifndef {}_MASK", P));
-  line(fmt::format("#define {}_MASK {}", P, options.double_precision ? "long" : "int"));
   line("#endif");
   line(fmt::format("#define {0}_CAT_(a, b) a##b", P));
   line(fmt::format("#define {0}_CAT(a, b) {0}_CAT_(a, b)", P));
   line(fmt::format("#define {0}_REALV {0}_CAT({0}_REAL, {0}_LANES)", P));
-  line(fmt::format("#define {0}_MASKV {0}_CAT({0}_MASK, {0}_LANES)", P));
-  line(fmt::format("#define {0}_UMASKV {0}_CAT(u, {0}_MASKV)", P));
   line("");
 }
 
@@ -449,9 +461,7 @@ void Generator::lane_kernels() {
     line(fmt::format("  if (first + {}_LANES <= n) {{", P));
     line(fmt::format("    {0}_REALV in[5], out[4], transmittance;", P));
     line(load);
-    line(fmt::format("    const {0}_MASKV valid = {1}_trace_lanes(in, out, &transmittance);", P, p));
-    line(fmt::format("    const {0}_REALV flag = select(({0}_REALV)({1}), ({0}_REALV)({2}), valid);", P,
-                     src.literal(0.0), src.literal(1.0)));
+    line(fmt::format("    const {0}_REALV flag = {1}_trace_lanes(in, out, &transmittance);", P, p));
     line(store);
     line("    return;");
     line("  }");
@@ -481,14 +491,13 @@ void Generator::lane_kernels() {
   // Interleaved rays go through private arrays: one ray's reals apart in memory, one lane apart
   // in the vectors (the compiler turns the copies into shuffles or stores and loads).
   // Interleaved rays: one ray's reals apart in memory, one lane apart in the vectors. With 16
-  // lanes, whole vectors are loaded and transposed by shuffles (the compiler's permutes); for
-  // other widths, through private arrays.
+  // lanes and a clang-based compiler (PoCL, and most), whole vectors are loaded and transposed by
+  // shuffles (permutes); otherwise through private arrays, at about 60 % of the speed.
   std::string load16, store16;
-  for (const std::string& l : transpose16(5, true, P + "_REALV", P + "_UMASKV", "loaded", "in")) load16 += l + "\n";
-  for (const std::string& l : transpose16(6, false, P + "_REALV", P + "_UMASKV", "results", "stored"))
-    store16 += l + "\n";
+  for (const std::string& l : transpose16(5, true, P + "_REALV", "loaded", "in")) load16 += l + "\n";
+  for (const std::string& l : transpose16(6, false, P + "_REALV", "results", "stored")) store16 += l + "\n";
   kernel("trace_rays_lanes", "// Interleaved as lens_trace_rays (5 reals per ray in, 6 out), LANES rays per work item.",
-         fmt::format("#if {1}_LANES == 16\n"
+         fmt::format("#if {1}_LANES == 16 && defined(__clang__)\n"
                      "    {1}_REALV loaded[5];\n"
                      "    for (int v = 0; v < 5; ++v) loaded[v] = vload16(v, rays_in + 5 * first);\n"
                      "{3}"
@@ -499,7 +508,7 @@ void Generator::lane_kernels() {
                      "    for (int k = 0; k < 5; ++k) in[k] = {2}(0, lanes_in[k]);\n"
                      "#endif",
                      R, P, vload, load16),
-         fmt::format("#if {1}_LANES == 16\n"
+         fmt::format("#if {1}_LANES == 16 && defined(__clang__)\n"
                      "    {1}_REALV stored[6];\n"
                      "    const {1}_REALV results[6] = {{out[0], out[1], out[2], out[3], transmittance, flag}};\n"
                      "{3}"

@@ -157,7 +157,7 @@ TEST_CASE("targets: one plan, the same entry points and the same code in every s
                   "n_rays) {") != std::string::npos);
     CHECK(cl.find("__kernel void lens_trace_rays_lanes(__global const LENS_REAL* rays_in, __global LENS_REAL* "
                   "rays_out, int n_rays) {") != std::string::npos);
-    CHECK(cl.find("static inline LENS_MASKV lens_trace_lanes(const LENS_REALV in[5], LENS_REALV out[4], LENS_REALV* "
+    CHECK(cl.find("static inline LENS_REALV lens_trace_lanes(const LENS_REALV in[5], LENS_REALV out[4], LENS_REALV* "
                   "transmittance) {") != std::string::npos);
     CHECK(cuh.find("_lanes") == std::string::npos);
     CHECK(c.find("_lanes") == std::string::npos);

@@ -299,11 +299,15 @@ TEST_CASE("opencl: every monomial is computed exactly once, from a lower one", "
       for (const auto& entry : defined) CHECK((used.count(entry.first) + parents.count(entry.first)) > 0);
       // A dense polynomial needs exactly its monomials of degree 2 and 3: no extra products.
       if (density == 1.0) CHECK(defs.size() == (nv == 4 ? 10u + 20u : 15u + 35u));
-      // Each name is assigned once: "m_..._ =" appears once per definition.
+      // Each name is assigned once: "m_..._ =" appears once per definition in the one-ray
+      // function, and once more in its lanes form (the same code on vectors).
+      const std::string one_ray = source.substr(0, source.find("static inline TEST_LENS_REALV test_lens_trace_lanes("));
+      REQUIRE(one_ray.size() < source.size());
       for (const auto& entry : defined) {
         std::string name = "m";
         for (int x : entry.first) name += "_" + std::to_string(x);
-        CHECK(count_of(source, " " + name + " = ") == 1);
+        CHECK(count_of(one_ray, " " + name + " = ") == 1);
+        CHECK(count_of(source, " " + name + " = ") == 2);
       }
     }
   }
