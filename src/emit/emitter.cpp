@@ -437,7 +437,6 @@ void Generator::trace_function(bool lanes) {
 }
 
 void Generator::lane_types() {
-  line("");
   line(fmt::format("// The lanes form: {0}_LANES rays per work item (2, 4, 8 or 16; default 16, one AVX-512", P));
   line("// vector of floats).");
   line(fmt::format("#ifndef {}_LANES", P));
