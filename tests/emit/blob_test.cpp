@@ -202,6 +202,26 @@ std::string reseal(std::string b) {
   return b;
 }
 
+// `lens`'s blob relabelled as format `version`: an older reader's view of the same bytes.
+std::string as_version(const CompiledLens& lens, std::uint32_t version) {
+  std::string b = write_blob(lens);
+  put_u32(b, 8, version);
+  return reseal(b);
+}
+
+// An older version's blob `old` reads as `lens`, in the library and in the C reader, and is
+// rewritten as the current version.
+void require_reads_as(const std::string& old, std::uint32_t version, const CompiledLens& lens) {
+  require_equal(read_blob(old, "lens.poly"), lens);
+  polyopt_blob blob;
+  char message[POLYOPT_BLOB_MESSAGE_SIZE];
+  REQUIRE(polyopt_blob_read(old.data(), old.size(), &blob, message, sizeof message) == POLYOPT_BLOB_OK);
+  CHECK(blob.version == version);
+  CHECK(blob.num_ghosts == 0);
+  polyopt_blob_free(&blob);
+  CHECK(get_u32(write_blob(read_blob(old, "lens.poly")), 8) == kBlobFormatVersion);
+}
+
 // The reference: SparsePoly::evaluate and the blocking rules of docs/blob-format.md.
 int reference_trace(const CompiledLens& lens, const double in[5], double out[4], double* t) {
   double x[5] = {in[0], in[1], in[2], in[3], in[4] - lens.wavelength_nm};
@@ -596,23 +616,11 @@ TEST_CASE("blob: an obscured aperture keeps its obscuration, and the C reader bl
 
 TEST_CASE("blob: version 3, the format before obscurations, is still read", "[blob]") {
   const CompiledLens lens = sample_lens(4);
-  std::string old = write_blob(lens);
-  put_u32(old, 8, 3);
-  old = reseal(old);
-  require_equal(read_blob(old, "lens.poly"), lens);
-  polyopt_blob blob;
-  char message[POLYOPT_BLOB_MESSAGE_SIZE];
-  REQUIRE(polyopt_blob_read(old.data(), old.size(), &blob, message, sizeof message) == POLYOPT_BLOB_OK);
-  CHECK(blob.version == 3);
-  polyopt_blob_free(&blob);
-  // Rewritten, it is the current version with the same content.
-  CHECK(get_u32(write_blob(read_blob(old, "lens.poly")), 8) == kBlobFormatVersion);
+  require_reads_as(as_version(lens, 3), 3, lens);
   // A version-3 blob cannot hold an obscuration: the flag is unknown there.
   CompiledLens obscured = lens;
   obscured.apertures[1].obscuration = 2;
-  std::string b = write_blob(obscured);
-  put_u32(b, 8, 3);
-  CHECK(error_of(reseal(b)) == "lens.poly: aperture 1: unknown flags 0x2 (stop 0x1)");
+  CHECK(error_of(as_version(obscured, 3)) == "lens.poly: aperture 1: unknown flags 0x2 (stop 0x1)");
 }
 
 TEST_CASE("blob: an obscuration outside (0, radius) is refused on writing and on reading", "[blob]") {
@@ -829,22 +837,10 @@ TEST_CASE("blob: the ghosts round-trip, and the C reader evaluates each ghost's 
 
 TEST_CASE("blob: version 4, the format before ghosts, is still read; it cannot hold ghosts", "[blob]") {
   const CompiledLens lens = sample_lens(5);
-  std::string old = write_blob(lens);
-  CHECK(get_u32(old, 8) == 5);
-  put_u32(old, 8, 4);
-  old = reseal(old);
-  require_equal(read_blob(old, "lens.poly"), lens);
-  polyopt_blob blob;
-  char message[POLYOPT_BLOB_MESSAGE_SIZE];
-  REQUIRE(polyopt_blob_read(old.data(), old.size(), &blob, message, sizeof message) == POLYOPT_BLOB_OK);
-  CHECK(blob.version == 4);
-  CHECK(blob.num_ghosts == 0);
-  polyopt_blob_free(&blob);
-  CHECK(get_u32(write_blob(read_blob(old, "lens.poly")), 8) == 5);
+  CHECK(get_u32(write_blob(lens), 8) == 5);
+  require_reads_as(as_version(lens, 4), 4, lens);
   // In version 4 the ghost flag is unknown.
-  std::string b = write_blob(lens_with_ghosts(5));
-  put_u32(b, 8, 4);
-  CHECK(error_of(reseal(b)) ==
+  CHECK(error_of(as_version(lens_with_ghosts(5), 4)) ==
         "lens.poly: unknown flags 0x13 (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8)");
 }
 
