@@ -162,6 +162,7 @@ if(POLYOPT_BUILD_TESTS)
     tests/compile/eval_plan_test.cpp
     tests/compile/evaluator_test.cpp
     tests/compile/fit_test.cpp
+    tests/compile/ray_aiming_test.cpp
     tests/compile/ray_csv_test.cpp
     tests/compile/ray_set_test.cpp
     tests/compile/symmetric_form_test.cpp

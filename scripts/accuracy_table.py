@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Prints the README's accuracy table: `polyopt validate` on every corpus lens at degrees 3..11.
 
-Usage: python3 scripts/accuracy_table.py [build/polyopt] [--rays N] [--spectral]
+Usage: python3 scripts/accuracy_table.py [build/polyopt] [--rays N] [--spectral] [LENS.json ...]
+(with lens names, only their rows)
 Each cell is the RMS image-plane position error (um) over 0-80 % of the field, float kernel
 on the default OpenCL device (PoCL's CPU), against the exact tracer kernel on the same device.
 """
@@ -9,14 +10,15 @@ import glob, json, os, subprocess, sys
 
 args = sys.argv[1:]
 binary = args.pop(0) if args and not args[0].startswith("--") else "build/polyopt"
-extra = args
+only = {a for a in args if a.endswith(".json")}
+extra = [a for a in args if not a.endswith(".json")]
 degrees = [3, 5, 7, 9, 11]
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 rows = []
 print("| lens | " + " | ".join(f"degree {d}" for d in degrees) + " | lowest degree <= 2 um | vignetting agreement |")
 print("|---|" + "---|" * (len(degrees) + 2))
 for path in sorted(glob.glob(os.path.join(root, "lenses", "*.json"))):
-    if path.endswith("regression.json"):
+    if path.endswith("regression.json") or (only and os.path.basename(path) not in only):
         continue
     cells, best, agreement = [], None, None
     for d in degrees:

@@ -2,7 +2,8 @@
 """Prints the README's fit table: for every corpus lens with a "fit" entry in lenses/regression.json,
 the best Taylor expansion (degrees 3..11) beside the fit at its configured degree.
 
-Usage: python3 scripts/fit_table.py [build/polyopt] [--rays N]
+Usage: python3 scripts/fit_table.py [build/polyopt] [--rays N] [LENS.json ...]
+(with lens names, only their rows: for updating the rows of the lenses a change affects)
 Errors are `polyopt validate` (float kernel against the exact tracer kernel, PoCL, the standard
 rays, which are not training rays); the fit time and the kernels' rays per second are
 `polyopt bench --fit` on 1,000,000 rays, the median of 3 runs.
@@ -11,7 +12,8 @@ import json, os, subprocess, sys
 
 args = sys.argv[1:]
 binary = args.pop(0) if args and not args[0].startswith("--") else "build/polyopt"
-extra = args
+only = {a for a in args if a.endswith(".json")}
+extra = [a for a in args if not a.endswith(".json")]
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 config = json.load(open(os.path.join(root, "lenses", "regression.json")))
 
@@ -32,7 +34,7 @@ print("| lens | best Taylor: degree, terms, RMS 0-80 % / 80-100 % / p99 (um) | f
       "80-100 % / p99 (um) | vignetting agreement (fit) | fit time | kernel rays/s (fit; exact) |")
 print("|---|---|---|---|---|---|")
 for name, entry in config["lenses"].items():
-    if "fit" not in entry:
+    if "fit" not in entry or (only and name not in only):
         continue
     path = os.path.join(root, "lenses", name)
     best = None

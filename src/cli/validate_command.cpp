@@ -100,8 +100,8 @@ struct ValidateCommand final : Command {
         std::sort(percent.begin(), percent.end());
         percent.erase(std::unique(percent.begin(), percent.end()), percent.end());
         fmt::print(
-            "  not compared: {} of {} field points, at {} % of the field, whose chief ray cannot be aimed at the "
-            "stop\n",
+            "  not compared: {} of {} field points, at {} % of the field, outside the image the lens forms (no "
+            "chief ray through the stop centre reaches them)\n",
             r.dropped_field_points, r.field_points, fmt::join(percent, ", "));
       }
       if (r.dropped_pupil_rays > 0)

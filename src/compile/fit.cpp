@@ -151,6 +151,25 @@ TrainingRay trace_training_ray(const Lens& traced, const RayIn& ray, double imag
   return t;
 }
 
+/// The chief ray of the field point (f0, f1) aimed by continuation from the axis, whose chief
+/// ray is the axis: where the first guess is too far off (a fisheye's outer field). The field
+/// point walks out along its angle from the axis (for directions) or its radius.
+bool aim_chief_from_axis(const StopTracer& stop, const Field& field, double f0, double f1, double lambda, double& cu,
+                         double& cv) {
+  const double s = std::hypot(f0, f1);
+  const bool direction = field.kind == FieldKind::direction;
+  const double angle = direction ? std::asin(std::min(s, 1.0)) : 0;
+  auto make_at = [&](double t, double u, double v) {
+    const double scale = direction && s > 0 ? std::sin(t * angle) / s : t;
+    return field.make(scale * f0, scale * f1, u, v, lambda);
+  };
+  double u = 0, v = 0;
+  if (!aim_by_continuation(stop, make_at, 0, 0, u, v)) return false;
+  cu = u;
+  cv = v;
+  return true;
+}
+
 /// Field points uniform over the field box, and for each, rays aimed at points uniform over a
 /// disc 8 % larger than the stop, until `options.train_rays` rays pass the lens.
 std::vector<TrainingRay> training_rays(const Lens& traced, const Field& field, const CompiledLens& c,
@@ -184,7 +203,7 @@ std::vector<TrainingRay> training_rays(const Lens& traced, const Field& field, c
     if (field.kind == FieldKind::direction && !(f0 * f0 + f1 * f1 < 0.999)) continue;
     auto make = [&](double u, double v) { return field.make(f0, f1, u, v, lambda); };
     auto [cu, cv] = field.chief_guess(f0, f1);
-    if (!aim(stop, make, 0, 0, cu, cv)) continue;
+    if (!aim(stop, make, 0, 0, cu, cv) && !aim_chief_from_axis(stop, field, f0, f1, lambda, cu, cv)) continue;
     if (field.kind != FieldKind::sensor_point) {
       TraceOptions o;
       o.check_rims = false;

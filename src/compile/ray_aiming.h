@@ -3,6 +3,7 @@
 // rays of a fit.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -27,12 +28,19 @@ class StopTracer {
 };
 
 /// The direction cosines (dx, dy) of the parallel beam (object at infinity) whose real chief ray,
-/// aimed at the stop centre, lands on the image point (hx, hy), `image_distance_mm` after the
-/// last vertex: the paraxial angle atan(-h / efl) per section, corrected by the secant method on
-/// the traced image height. `entrance_pupil_mm` (first vertex to the paraxial entrance pupil)
-/// seeds the aiming. Returns false when no such direction is found (dx^2 + dy^2 >= 1).
-bool field_direction(const Lens& lens, const StopTracer& stop, double efl_x, double efl_y, double entrance_pupil_mm,
-                     double hx, double hy, double lambda_nm, double image_distance_mm, double& dx, double& dy);
+/// aimed at the stop centre (rims ignored), lands on the image point (hx, hy),
+/// `image_distance_mm` after the last vertex. Found by continuation from the axis: the image
+/// point walks out from the centre in steps (halved where Newton fails), and at each step Newton
+/// solves for the beam's angle vector (its angle from the axis toward its azimuth, which covers
+/// the field evenly up to 90 deg where slopes diverge), seeded by extrapolating the steps before
+/// and aiming the chief ray from the last one's aim (a fisheye's chief ray at 80 deg crosses the
+/// first vertex plane several pupil diameters off the axis, where no paraxial guess reaches).
+/// `chief_aim`, when given, receives the chief ray's (x, y) on the first vertex plane. Returns
+/// false when no chief ray reaches the point: it lies outside the image the lens forms (a
+/// fisheye's circle on a rectangular sensor).
+bool field_direction(const Lens& lens, const StopTracer& stop, double efl_x, double efl_y, double hx, double hy,
+                     double lambda_nm, double image_distance_mm, double& dx, double& dy,
+                     std::array<double, 2>* chief_aim = nullptr);
 
 /// Solves for the aiming variables (u, v) that bring the ray make(u, v) to the stop point
 /// (sx, sy), by Newton's method with a finite-difference Jacobian and damped steps, starting from
@@ -67,6 +75,28 @@ bool aim_from_centre(const StopTracer& stop, const MakeRay& make, double sx, dou
                      int steps = 4) {
   for (int step = 1; step <= steps; ++step)
     if (!aim(stop, make, sx * step / steps, sy * step / steps, u, v)) return false;
+  return true;
+}
+
+/// aim() by continuation in a parameter: the rays make_at(t, u, v) change with t from 0, where
+/// (u, v) aims at (sx, sy), to 1, where the solution is wanted; t walks from 0 to 1 in steps,
+/// each aimed from the last, halved where Newton fails (down to 1/4096). For field points beyond
+/// the reach of a first guess: a fisheye's chief ray at 85 deg crosses the first vertex plane
+/// several pupil diameters from where the paraxial entrance pupil puts it.
+template <class MakeRayAt>
+bool aim_by_continuation(const StopTracer& stop, const MakeRayAt& make_at, double sx, double sy, double& u, double& v) {
+  double t = 0, dt = 0.25;
+  while (t < 1) {
+    const double next = std::min(1.0, t + dt);
+    double a = u, b = v;
+    if (aim(
+            stop, [&](double x, double y) { return make_at(next, x, y); }, sx, sy, a, b)) {
+      u = a, v = b, t = next;
+      dt = std::min(0.25, 2 * dt);
+    } else if ((dt *= 0.5) < 1.0 / 4096) {
+      return false;
+    }
+  }
   return true;
 }
 

@@ -57,7 +57,6 @@ RaySet standard_rays(const Lens& original, const RaySetOptions& options) {
   }
 
   const double efl_x = para.x.efl, efl_y = para.y.efl;
-  const double ep = std::isfinite(para.y.entrance_pupil) ? para.y.entrance_pupil : 0.0;
   for (const Field& field : fields) {
     for (double lambda : wavelengths) {
       ++set.field_points;
@@ -74,14 +73,16 @@ RaySet standard_rays(const Lens& original, const RaySetOptions& options) {
         oy = field.hy;
         make = [=](double a, double b) { return RayIn{ox, oy, a, b, lambda}; };
       } else if (original.object_at_infinity) {
-        // The field angle whose real chief ray lands at the image point.
+        // The field angle whose real chief ray lands at the image point, and that ray's aim.
         double dx, dy;
-        if (!field_direction(lens, stop, efl_x, efl_y, ep, field.hx, field.hy, lambda, image_distance, dx, dy)) {
+        std::array<double, 2> chief_aim;
+        if (!field_direction(lens, stop, efl_x, efl_y, field.hx, field.hy, lambda, image_distance, dx, dy,
+                             &chief_aim)) {
           drop_field();
           continue;
         }
-        u = -ep * dx;
-        v = -ep * dy;
+        u = chief_aim[0];
+        v = chief_aim[1];
         make = [=](double a, double b) { return RayIn{a, b, dx, dy, lambda}; };
       } else {
         // A finite object: the object point conjugate (paraxially) to the image point.

@@ -22,9 +22,10 @@ struct RaySetOptions {
 struct RaySet {
   std::vector<RayIn> rays;
   std::vector<double> field;  ///< per ray: the fraction of the half-diagonal of its image point
-  /// What the set left out, so a report can say so: field points (times wavelengths) whose chief
-  /// ray could not be aimed at the centre of the stop (a fisheye's outer field past what its
-  /// stop sees), and pupil points that could not be reached from an aimed chief ray.
+  /// What the set left out, so a report can say so: field points (times wavelengths) that no
+  /// chief ray through the centre of the stop reaches (a fisheye's frame corners outside its image
+  /// circle; ray_aiming.h, field_direction), and pupil points that could not be reached from an
+  /// aimed chief ray.
   std::size_t field_points = 0, dropped_field_points = 0;
   std::size_t pupil_rays = 0, dropped_pupil_rays = 0;
   std::vector<double> dropped_fields;  ///< the field fraction of each dropped field point

@@ -30,11 +30,7 @@ FieldBeam::FieldBeam(const Lens& lens, double hx, double hy, double lambda, doub
       const double n = std::sqrt(1 + tx * tx + ty * ty);
       dx = tx / n;
       dy = ty / n;
-    } else if (!field_direction(lens, *stop_, para.x.efl, para.y.efl, ep, hx, hy, lambda, image_distance, dx, dy) &&
-               !(hy == 0 && field_direction(lens, *stop_, para.x.efl, para.y.efl, para.x.entrance_pupil, hx, hy, lambda,
-                                            image_distance, dx, dy))) {
-      // (The second try seeds the aiming at the x section's pupil: an anamorphic attachment can
-      // put the two sections' entrance pupils far apart.)
+    } else if (!field_direction(lens, *stop_, para.x.efl, para.y.efl, hx, hy, lambda, image_distance, dx, dy)) {
       return;
     }
     make_ = [=](double a, double b) { return RayIn{a, b, dx, dy, lambda}; };

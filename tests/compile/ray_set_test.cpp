@@ -34,12 +34,15 @@ TEST_CASE("the standard ray set accounts for every field point and pupil ray it 
     CHECK(set.pupil_rays - set.dropped_pupil_rays == set.rays.size());
     for (double f : set.dropped_fields) CHECK((f >= 0 && f <= 1));
   }
-  // A double Gauss sees its whole field; the fisheye loses field points whose chief ray the aiming
-  // does not reach (some of them from 40 % of the field outwards), and must say so.
+  // A double Gauss sees its whole field, and so does the 180 deg fisheye, out to the frame's
+  // corners at 90 deg; the 8 mm fisheye's image circle (about 12 mm) ends at 55 % of the half
+  // diagonal, so it loses exactly the field points beyond (60 % outwards), and must say so.
   const RaySet gauss = rays_of("double_gauss_50mm.json");
   CHECK(gauss.dropped_field_points == 0);
   CHECK(gauss.field_points == 24);
+  CHECK(rays_of("fisheye_180.json").dropped_field_points == 0);
   const RaySet fisheye = rays_of("fisheye.json");
-  CHECK(fisheye.dropped_field_points > 0);
+  CHECK(fisheye.dropped_field_points == 8);
   CHECK(fisheye.dropped_fields.size() == fisheye.dropped_field_points);
+  for (double f : fisheye.dropped_fields) CHECK(f > 0.55);
 }
