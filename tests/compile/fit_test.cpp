@@ -420,7 +420,8 @@ TEST_CASE("fit: the blob keeps a fit's domain, and the C reader tests it as Inpu
 
 // --- 4b. The fit's variables -------------------------------------------------------------------
 
-TEST_CASE("fit: the pupil and angle variables invert, and fit a fisheye far better than the ray's", "[fit]") {
+TEST_CASE("fit: the pupil and angle variables invert, and fit a retrofocus wide angle far better than the ray's",
+          "[fit]") {
   InputVariables input;
   input.pupil_angle = true;
   input.pupil_mm = 9.5;
@@ -438,8 +439,9 @@ TEST_CASE("fit: the pupil and angle variables invert, and fit a fisheye far bett
     for (int k = 0; k < 4; ++k) CHECK(v[k] == Approx(ray[k]).epsilon(1e-12).margin(1e-12));
   }
 
-  // The 10 mm fisheye at degree 7: the same rays, the same basis, only the variables differ.
-  const Lens lens = lens_file("fisheye.json");
+  // The 35 mm retrofocus at degree 7: the same rays, the same basis, only the variables differ.
+  // (On a fisheye's whole image, out to 77-90 deg, neither set reaches 1 um: docs/fitting.md.)
+  const Lens lens = lens_file("retrofocus_35mm.json");
   CompileOptions o;
   o.train_rays = 4000;
   const CompiledLens pupil = compile(lens, 7, true, o);
