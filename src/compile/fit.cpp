@@ -52,7 +52,11 @@ struct Field {
   std::array<double, 2> half{};         ///< half-widths of the box the field points are drawn from
   double object_distance = 0;           ///< object_point: object to first vertex, mm
   std::array<double, 2> sensor_half{};  ///< forward: field points whose chief ray lands outside are skipped
-  double entrance_pupil = 0;            ///< paraxial, from the first vertex: the chief ray's first guess
+  /// Forward: field points whose chief ray lands farther from the centre are skipped too (a
+  /// fisheye's image circle ends inside the sensor; its rim is trained only as far as the field
+  /// the standard rays reach, 7 % beyond).
+  double image_radius = 0;
+  double entrance_pupil = 0;  ///< paraxial, from the first vertex: the chief ray's first guess
 
   RayIn make(double f0, double f1, double u, double v, double lambda) const {
     switch (kind) {
@@ -110,6 +114,9 @@ Field field_of(const Lens& lens, const CompiledLens& c) {
   }
   if (set.rays.empty())
     throw Error("--fit", "no ray of the lens's field could be aimed through its stop: there is nothing to fit");
+  double reached = 0;
+  for (double fraction : set.field) reached = std::max(reached, fraction);
+  f.image_radius = 1.07 * reached * std::hypot(hw, hh);
   for (double& h : f.half) h *= 1.1;
   if (f.kind == FieldKind::direction)
     for (double& h : f.half) h = std::min(h, 0.9995);
@@ -209,7 +216,8 @@ std::vector<TrainingRay> training_rays(const Lens& traced, const Field& field, c
       o.check_rims = false;
       o.image_distance_mm = image_distance;
       const TraceResult chief = trace_exact(traced, make(cu, cv), o);
-      if (!chief.valid() || std::abs(chief.x) > field.sensor_half[0] || std::abs(chief.y) > field.sensor_half[1])
+      if (!chief.valid() || std::abs(chief.x) > field.sensor_half[0] || std::abs(chief.y) > field.sensor_half[1] ||
+          std::hypot(chief.x, chief.y) > field.image_radius)
         continue;
     }
     for (int k = 0; k < kPerField; ++k) {
