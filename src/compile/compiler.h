@@ -76,9 +76,10 @@ struct InputDomain {
 
 /// The variables a system's polynomials are functions of. A Taylor expansion uses the ray itself,
 /// (x, y, dx, dy) on the first-vertex plane. A forward fit uses the ray's crossing with the plane
-/// of the paraxial entrance pupil and its direction scaled to its angle from the axis:
+/// of the real entrance pupil and its direction scaled to its angle from the axis:
 ///   x~ = x + z dx / dz,  y~ = y + z dy / dz,  (dx~, dy~) = (dx, dy) asin(s) / s,  s = |(dx, dy)|,
-/// with z the pupil's distance after the first vertex. On a wide-angle lens the first-vertex
+/// with z the pupil's distance after the first vertex (the plane the chief rays cross nearest the
+/// axis, compile/fit.cpp). On a wide-angle lens the first-vertex
 /// position of the rays through the stop moves with the field far more than their pupil position,
 /// and a fisheye's image height goes with the angle, not its sine: in these variables the ray map
 /// is much closer to a polynomial (docs/fitting.md has the measurements). Both changes are

@@ -56,6 +56,10 @@ struct Field {
   /// fisheye's image circle ends inside the sensor; its rim is trained only as far as the field
   /// the standard rays reach, 7 % beyond).
   double image_radius = 0;
+  /// Forward: after the first vertex, the plane the chief rays of the standard ray set cross
+  /// nearest the axis (least squares): the real entrance pupil, averaged over the field (NaN when
+  /// no chief ray is tilted).
+  double chief_pupil = NAN;
   double entrance_pupil = 0;  ///< paraxial, from the first vertex: the chief ray's first guess
 
   RayIn make(double f0, double f1, double u, double v, double lambda) const {
@@ -102,7 +106,15 @@ Field field_of(const Lens& lens, const CompiledLens& c) {
   ro.wavelength_nm = c.wavelength_nm;
   ro.image_distance_mm = c.image_distance_mm;
   const RaySet set = standard_rays(lens, ro);
+  const StopTracer stop(lens);
+  double crossing = 0, slope2 = 0;  // sums of x t and t^2 over the chief rays, t = slope
   for (const RayIn& r : set.rays) {
+    const auto at_stop = stop(r);
+    if (std::hypot(at_stop[0], at_stop[1]) < 1e-6 * stop.stop_radius()) {
+      const double dz = std::sqrt(1 - r.dx * r.dx - r.dy * r.dy);
+      crossing += (r.x * r.dx + r.y * r.dy) / dz;
+      slope2 += (r.dx * r.dx + r.dy * r.dy) / (dz * dz);
+    }
     double p0 = r.dx, p1 = r.dy;
     if (f.kind == FieldKind::object_point) {
       const double dz = std::sqrt(1 - r.dx * r.dx - r.dy * r.dy);
@@ -114,6 +126,7 @@ Field field_of(const Lens& lens, const CompiledLens& c) {
   }
   if (set.rays.empty())
     throw Error("--fit", "no ray of the lens's field could be aimed through its stop: there is nothing to fit");
+  if (slope2 > 0) f.chief_pupil = -crossing / slope2;
   double reached = 0;
   for (double fraction : set.field) reached = std::max(reached, fraction);
   f.image_radius = 1.07 * reached * std::hypot(hw, hh);
@@ -567,7 +580,13 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
   out.input = InputVariables{};
   if (!out.reverse && options.fit_variables == FitVariables::pupil_angle) {
     out.input.pupil_angle = true;
-    out.input.pupil_mm = std::isfinite(out.paraxial.y.entrance_pupil) ? out.paraxial.y.entrance_pupil : 0.0;
+    // The real entrance pupil rather than the paraxial one: a fisheye's moves forward by a third
+    // of its focal length over the field, and on the paraxial plane its outer field's rays cross
+    // so far out that the pupil of the axis is a speck of the scaled range (the 8 mm fisheye's
+    // fit of degree 11 goes from 5.1 to 0.7 um over 0-80 % of the field).
+    out.input.pupil_mm = std::isfinite(field.chief_pupil)               ? field.chief_pupil
+                         : std::isfinite(out.paraxial.y.entrance_pupil) ? out.paraxial.y.entrance_pupil
+                                                                        : 0.0;
   }
   const std::vector<TrainingRay> rays =
       training_rays(traced, field, out, traced_image_distance, options, wavelength_range(lens));

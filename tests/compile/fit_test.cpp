@@ -26,6 +26,7 @@
 #include "compile/compiler.h"
 #include "compile/evaluator.h"
 #include "compile/prescription.h"
+#include "compile/ray_aiming.h"
 #include "compile/ray_set.h"
 #include "emit/blob.h"
 
@@ -448,12 +449,46 @@ TEST_CASE("fit: the pupil and angle variables invert, and fit a retrofocus wide 
   o.fit_variables = FitVariables::ray;
   const CompiledLens ray = compile(lens, 7, true, o);
   CHECK(pupil.input.pupil_angle);
-  CHECK(pupil.input.pupil_mm == Approx(paraxial(lens, lens.wavelength_nm).y.entrance_pupil));
   CHECK_FALSE(ray.input.pupil_angle);
   const double pupil_um = standard_accuracy(lens, pupil).inner.rms_position_um;
   const double ray_um = standard_accuracy(lens, ray).inner.rms_position_um;
   CAPTURE(pupil_um, ray_um);
   CHECK(pupil_um * 2 < ray_um);
+}
+
+TEST_CASE("fit: the positions are taken on the plane the real chief rays cross nearest the axis", "[fit]") {
+  for (const char* name : {"fisheye.json", "retrofocus_35mm.json"}) {
+    INFO(name);
+    const Lens lens = lens_file(name);
+    CompileOptions o;
+    o.train_rays = 2000;
+    const CompiledLens c = compile(lens, 3, true, o);
+    REQUIRE(c.input.pupil_angle);
+    // The chief rays of the standard set (those through the stop centre), and how far from the
+    // axis they cross the plane z after the first vertex, summed in squares.
+    const StopTracer stop(lens);
+    std::vector<RayIn> chiefs;
+    for (const RayIn& r : standard_rays(lens, ray_set_options_for(c, 300)).rays) {
+      const auto p = stop(r);
+      if (std::hypot(p[0], p[1]) < 1e-6) chiefs.push_back(r);
+    }
+    REQUIRE(chiefs.size() > 10);
+    auto spread = [&](double z) {
+      double sum = 0;
+      for (const RayIn& r : chiefs) {
+        const double dz = std::sqrt(1 - r.dx * r.dx - r.dy * r.dy);
+        sum += std::pow(r.x + z * r.dx / dz, 2) + std::pow(r.y + z * r.dy / dz, 2);
+      }
+      return sum;
+    };
+    const double z = c.input.pupil_mm;
+    CHECK(spread(z) < spread(z - 0.01));
+    CHECK(spread(z) < spread(z + 0.01));
+    const double paraxial_pupil = paraxial(lens, lens.wavelength_nm).y.entrance_pupil;
+    CHECK(spread(z) <= spread(paraxial_pupil));
+    // A fisheye's real pupil moves forward with the field: well before the paraxial one.
+    if (std::string(name) == "fisheye.json") CHECK(z < paraxial_pupil - 1);
+  }
 }
 
 // --- 5. Other kinds of lens -------------------------------------------------------------------
