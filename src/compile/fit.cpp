@@ -52,7 +52,15 @@ struct Field {
   std::array<double, 2> half{};         ///< half-widths of the box the field points are drawn from
   double object_distance = 0;           ///< object_point: object to first vertex, mm
   std::array<double, 2> sensor_half{};  ///< forward: field points whose chief ray lands outside are skipped
-  double entrance_pupil = 0;            ///< paraxial, from the first vertex: the chief ray's first guess
+  /// Forward: field points whose chief ray lands farther from the centre are skipped too (a
+  /// fisheye's image circle ends inside the sensor; its rim is trained only as far as the field
+  /// the standard rays reach, 7 % beyond).
+  double image_radius = 0;
+  /// Forward: after the first vertex, the plane the chief rays of the standard ray set cross
+  /// nearest the axis (least squares): the real entrance pupil, averaged over the field (NaN when
+  /// no chief ray is tilted).
+  double chief_pupil = NAN;
+  double entrance_pupil = 0;  ///< paraxial, from the first vertex: the chief ray's first guess
 
   RayIn make(double f0, double f1, double u, double v, double lambda) const {
     switch (kind) {
@@ -98,7 +106,15 @@ Field field_of(const Lens& lens, const CompiledLens& c) {
   ro.wavelength_nm = c.wavelength_nm;
   ro.image_distance_mm = c.image_distance_mm;
   const RaySet set = standard_rays(lens, ro);
+  const StopTracer stop(lens);
+  double crossing = 0, slope2 = 0;  // sums of x t and t^2 over the chief rays, t = slope
   for (const RayIn& r : set.rays) {
+    const auto at_stop = stop(r);
+    if (std::hypot(at_stop[0], at_stop[1]) < 1e-6 * stop.stop_radius()) {
+      const double dz = std::sqrt(1 - r.dx * r.dx - r.dy * r.dy);
+      crossing += (r.x * r.dx + r.y * r.dy) / dz;
+      slope2 += (r.dx * r.dx + r.dy * r.dy) / (dz * dz);
+    }
     double p0 = r.dx, p1 = r.dy;
     if (f.kind == FieldKind::object_point) {
       const double dz = std::sqrt(1 - r.dx * r.dx - r.dy * r.dy);
@@ -110,6 +126,10 @@ Field field_of(const Lens& lens, const CompiledLens& c) {
   }
   if (set.rays.empty())
     throw Error("--fit", "no ray of the lens's field could be aimed through its stop: there is nothing to fit");
+  if (slope2 > 0) f.chief_pupil = -crossing / slope2;
+  double reached = 0;
+  for (double fraction : set.field) reached = std::max(reached, fraction);
+  f.image_radius = 1.07 * reached * std::hypot(hw, hh);
   for (double& h : f.half) h *= 1.1;
   if (f.kind == FieldKind::direction)
     for (double& h : f.half) h = std::min(h, 0.9995);
@@ -151,6 +171,25 @@ TrainingRay trace_training_ray(const Lens& traced, const RayIn& ray, double imag
   return t;
 }
 
+/// The chief ray of the field point (f0, f1) aimed by continuation from the axis, whose chief
+/// ray is the axis: where the first guess is too far off (a fisheye's outer field). The field
+/// point walks out along its angle from the axis (for directions) or its radius.
+bool aim_chief_from_axis(const StopTracer& stop, const Field& field, double f0, double f1, double lambda, double& cu,
+                         double& cv) {
+  const double s = std::hypot(f0, f1);
+  const bool direction = field.kind == FieldKind::direction;
+  const double angle = direction ? std::asin(std::min(s, 1.0)) : 0;
+  auto make_at = [&](double t, double u, double v) {
+    const double scale = direction && s > 0 ? std::sin(t * angle) / s : t;
+    return field.make(scale * f0, scale * f1, u, v, lambda);
+  };
+  double u = 0, v = 0;
+  if (!aim_by_continuation(stop, make_at, 0, 0, u, v)) return false;
+  cu = u;
+  cv = v;
+  return true;
+}
+
 /// Field points uniform over the field box, and for each, rays aimed at points uniform over a
 /// disc 8 % larger than the stop, until `options.train_rays` rays pass the lens.
 std::vector<TrainingRay> training_rays(const Lens& traced, const Field& field, const CompiledLens& c,
@@ -184,13 +223,14 @@ std::vector<TrainingRay> training_rays(const Lens& traced, const Field& field, c
     if (field.kind == FieldKind::direction && !(f0 * f0 + f1 * f1 < 0.999)) continue;
     auto make = [&](double u, double v) { return field.make(f0, f1, u, v, lambda); };
     auto [cu, cv] = field.chief_guess(f0, f1);
-    if (!aim(stop, make, 0, 0, cu, cv)) continue;
+    if (!aim(stop, make, 0, 0, cu, cv) && !aim_chief_from_axis(stop, field, f0, f1, lambda, cu, cv)) continue;
     if (field.kind != FieldKind::sensor_point) {
       TraceOptions o;
       o.check_rims = false;
       o.image_distance_mm = image_distance;
       const TraceResult chief = trace_exact(traced, make(cu, cv), o);
-      if (!chief.valid() || std::abs(chief.x) > field.sensor_half[0] || std::abs(chief.y) > field.sensor_half[1])
+      if (!chief.valid() || std::abs(chief.x) > field.sensor_half[0] || std::abs(chief.y) > field.sensor_half[1] ||
+          std::hypot(chief.x, chief.y) > field.image_radius)
         continue;
     }
     for (int k = 0; k < kPerField; ++k) {
@@ -540,7 +580,13 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
   out.input = InputVariables{};
   if (!out.reverse && options.fit_variables == FitVariables::pupil_angle) {
     out.input.pupil_angle = true;
-    out.input.pupil_mm = std::isfinite(out.paraxial.y.entrance_pupil) ? out.paraxial.y.entrance_pupil : 0.0;
+    // The real entrance pupil rather than the paraxial one: a fisheye's moves forward by a third
+    // of its focal length over the field, and on the paraxial plane its outer field's rays cross
+    // so far out that the pupil of the axis is a speck of the scaled range (the 8 mm fisheye's
+    // fit of degree 11 goes from 5.1 to 0.7 um over 0-80 % of the field).
+    out.input.pupil_mm = std::isfinite(field.chief_pupil)               ? field.chief_pupil
+                         : std::isfinite(out.paraxial.y.entrance_pupil) ? out.paraxial.y.entrance_pupil
+                                                                        : 0.0;
   }
   const std::vector<TrainingRay> rays =
       training_rays(traced, field, out, traced_image_distance, options, wavelength_range(lens));
