@@ -524,8 +524,6 @@ void Generator::lane_kernels() {
                      "    {}(transmittance, g, rays_out + 4 * n);\n"
                      "    {}(flag, g, rays_out + 5 * n);",
                      vstore, vstore, vstore));
-  // Interleaved rays go through private arrays: one ray's reals apart in memory, one lane apart
-  // in the vectors (the compiler turns the copies into shuffles or stores and loads).
   // Interleaved rays: one ray's reals apart in memory, one lane apart in the vectors. With 16
   // lanes and a clang-based compiler (PoCL, and most), whole vectors are loaded and transposed by
   // shuffles (permutes); otherwise through private arrays, at about 60 % of the speed.

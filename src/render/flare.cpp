@@ -14,12 +14,11 @@ namespace polyopt {
 namespace {
 
 /// `system` with its aperture stop tests stopped down (a ghost meets the stop up to three times).
+/// A central obscuration keeps its size: stopped down past it, the stop passes no light, as the
+/// exact lens's does.
 CompiledLens stopped_down(CompiledLens system, double stop_scale) {
   for (Aperture& a : system.apertures)
-    if (a.stop) {
-      a.radius *= stop_scale;
-      a.obscuration = std::min(a.obscuration, 0.5 * a.radius);
-    }
+    if (a.stop) a.radius *= stop_scale;
   return system;
 }
 
