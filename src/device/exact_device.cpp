@@ -44,7 +44,7 @@ std::vector<TraceResult> run_trace(OpenCLContext& context, const std::vector<dou
   const DeviceBuffer far_side_buffer = context.upload(convert<Real>(far_sides), &local);
   const DeviceBuffer in_buffer = context.upload(rays_in, &local);
   const DeviceBuffer out_buffer =
-      context.create_buffer(rays.size() * kDeviceRayOutReals * sizeof(Real), CL_MEM_WRITE_ONLY);
+      context.create_output_buffer(rays.size() * kDeviceRayOutReals * sizeof(Real), &local);
   const cl_int n_rays = static_cast<cl_int>(rays.size());
   kernel.set_args(surface_buffer, media_buffer, coating_buffer, far_side_buffer, static_cast<cl_int>(n_surfaces),
                   static_cast<Real>(image_distance), static_cast<cl_int>(lambert ? 1 : 0), in_buffer, out_buffer,

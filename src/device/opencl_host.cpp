@@ -278,6 +278,17 @@ DeviceBuffer OpenCLContext::create_buffer(std::size_t bytes, cl_mem_flags flags)
   return DeviceBuffer(std::move(buffer), bytes);
 }
 
+DeviceBuffer OpenCLContext::create_output_buffer(std::size_t bytes, DeviceTimings* timings) {
+  DeviceBuffer buffer = create_buffer(bytes, CL_MEM_WRITE_ONLY);
+  if (bytes == 0) return buffer;
+  cl::Event event;
+  const cl_uchar zero = 0;
+  check_cl(queue_.enqueueFillBuffer(buffer.buffer(), zero, 0, bytes, nullptr, &event), "clEnqueueFillBuffer");
+  const double ms = wait(event, "clEnqueueFillBuffer");
+  if (timings) timings->upload_ms += ms;
+  return buffer;
+}
+
 DeviceBuffer OpenCLContext::upload(const void* data, std::size_t bytes, DeviceTimings* timings) {
   DeviceBuffer buffer = create_buffer(bytes, CL_MEM_READ_ONLY);
   const double ms = write(buffer, data, bytes);

@@ -143,6 +143,11 @@ class OpenCLContext {
 
   /// An uninitialised buffer of `bytes` (at least 1 byte is allocated).
   DeviceBuffer create_buffer(std::size_t bytes, cl_mem_flags flags = CL_MEM_READ_WRITE);
+  /// A write-only buffer of `bytes` for a kernel's results, filled with zeros first so that its
+  /// pages are in memory before the kernel runs: a kernel timed on a fresh buffer would count
+  /// the system's first-touch page faults (on PoCL's CPU device they were over half the time of
+  /// a small system's lanes kernel). Adds the fill time to `timings` as a transfer.
+  DeviceBuffer create_output_buffer(std::size_t bytes, DeviceTimings* timings = nullptr);
   /// A read-only buffer holding `bytes` from `data`; adds the transfer time to `timings`.
   DeviceBuffer upload(const void* data, std::size_t bytes, DeviceTimings* timings = nullptr);
   template <class T>

@@ -37,7 +37,7 @@ std::vector<TraceResult> trace_polynomial_device(OpenCLContext& device, const Co
       for (std::size_t k = 0; k < 5; ++k) in[in_at(i, k)] = static_cast<Real>(v[k]);
     }
     DeviceBuffer bin = device.upload(in, &t);
-    DeviceBuffer bout = device.create_buffer(6 * n * sizeof(Real), CL_MEM_WRITE_ONLY);
+    DeviceBuffer bout = device.create_output_buffer(6 * n * sizeof(Real), &t);
     if (ghost >= 0)
       kernel.set_args(static_cast<cl_int>(ghost), bin, bout, static_cast<cl_int>(n));
     else

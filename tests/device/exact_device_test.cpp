@@ -260,6 +260,23 @@ TEST_CASE("programs are built once per source and options; a kernel runs and rea
   CHECK(timings.total_ms() > 0.0);
 }
 
+TEST_CASE("an output buffer is in memory and zero before a kernel writes part of it", "[pocl]") {
+  // The kernel writes every other element; the ones it leaves are the fill's zeros, and the fill
+  // is counted as a transfer, not as kernel time.
+  Kernel odd = device().kernel("__kernel void odd(__global int* b) { int i = get_global_id(0); b[2 * i + 1] = i + 1; }",
+                               "", "odd");
+  DeviceTimings timings;
+  const std::size_t n = 1 << 16;
+  const DeviceBuffer b = device().create_output_buffer(2 * n * sizeof(cl_int), &timings);
+  CHECK(timings.upload_ms > 0.0);
+  odd.set_args(b);
+  device().run(odd, n);
+  const auto out = device().read<cl_int>(b, 2 * n);
+  std::size_t wrong = 0;
+  for (std::size_t i = 0; i < n; ++i) wrong += out[2 * i] != 0 || out[2 * i + 1] != static_cast<cl_int>(i + 1);
+  CHECK(wrong == 0);
+}
+
 TEST_CASE("OpenCL errors name the call and the symbolic code", "[pocl]") {
   CHECK(std::string(cl_error_name(CL_BUILD_PROGRAM_FAILURE)) == "CL_BUILD_PROGRAM_FAILURE");
   try {
