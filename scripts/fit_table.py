@@ -6,7 +6,9 @@ Usage: python3 scripts/fit_table.py [build/polyopt] [--rays N] [LENS.json ...]
 (with lens names, only their rows: for updating the rows of the lenses a change affects)
 Errors are `polyopt validate` (float kernel against the exact tracer kernel, PoCL, the standard
 rays, which are not training rays); the fit time and the kernels' rays per second are
-`polyopt bench --fit` on 1,000,000 rays, the median of 3 runs.
+`polyopt bench --fit` on 1,000,000 rays, the median of 3 runs: the fit's one-ray kernel
+(PREFIX_trace_rays), its lanes kernel (PREFIX_trace_rays_lanes, 16 rays per work item, the same
+interleaved layout) and the exact tracer kernel, all in float.
 """
 import json, os, subprocess, sys
 
@@ -31,7 +33,7 @@ def zones(j):
 
 
 print("| lens | best Taylor: degree, terms, RMS 0-80 % / 80-100 % / p99 (um) | fit: degree, terms, RMS 0-80 % / "
-      "80-100 % / p99 (um) | vignetting agreement (fit) | fit time | kernel rays/s (fit; exact) |")
+      "80-100 % / p99 (um) | vignetting agreement (fit) | fit time | kernel rays/s (fit one-ray; fit lanes; exact) |")
 print("|---|---|---|---|---|---|")
 for name, entry in config["lenses"].items():
     if "fit" not in entry or (only and name not in only):
@@ -55,5 +57,6 @@ for name, entry in config["lenses"].items():
           f"| {degree}, {fit['terms']}, {f[0]:.3g} / {f[1]:.3g} / {f[2]:.3g} "
           f"| {100 * fit['vignetting_agreement']:.2f} % | {bench['fit_ms'] / 1000:.1f} s "
           f"| {bench['polynomial_kernel_float']['rays_per_second'] / 1e6:.1f} M; "
+          f"{bench['polynomial_kernel_float_lanes']['rays_per_second'] / 1e6:.1f} M; "
           f"{bench['exact_kernel_float']['rays_per_second'] / 1e6:.1f} M |")
     sys.stdout.flush()
