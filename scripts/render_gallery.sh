@@ -19,6 +19,7 @@ cases=(
   "double_gauss_open|lenses/double_gauss_50mm.json|--degree 11|"
   "double_gauss_f4|lenses/double_gauss_50mm.json|--degree 11|--fstop 4"
   "wide_angle|lenses/wide_angle_28mm.json|--fit --degree 9|"
+  "anamorphic_cine|lenses/anamorphic_cine.json|--fit --degree 9|"
 )
 echo "| lens | options | scene | polynomials | exact | PSNR |"
 echo "|---|---|---|---|---|---|"
