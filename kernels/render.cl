@@ -152,3 +152,68 @@ __kernel void lens_render(__global const LENS_REAL* primitives, int n_primitives
   counts[2 * i] = valid;
   counts[2 * i + 1] = steps;
 }
+
+#ifdef LENS_SAMPLE_LANES
+// lens_render on LENS_LANES pixels per work item (pixels first_pixel + LENS_LANES g + j), for a
+// forward lens: each lane is a pixel, and the lanes draw the same samples in the same order as
+// lens_render, so the sums are those of lens_render but for rounding. The sampler runs on
+// vectors (lens_sample_aperture_lanes); the scene is shaded lane by lane.
+__kernel void lens_render_lanes(__global const LENS_REAL* primitives, int n_primitives,
+                                __global const LENS_REAL* texels, __global LENS_REAL* rgb, __global int* counts,
+                                int first_pixel, int n_pixels, int width, int height, int spp, LENS_REAL sensor_w,
+                                LENS_REAL sensor_h, LENS_REAL stop_scale, ulong seed, int channels,
+                                LENS_REAL lambda0, LENS_REAL lambda1, LENS_REAL lambda2) {
+  const int first = (int)get_global_id(0) * LENS_LANES;
+  if (first >= n_pixels) return;
+  const LENS_REAL lambdas[3] = {lambda0, lambda1, lambda2};
+  LENS_REAL sum[3][LENS_LANES];
+  int valid[LENS_LANES], steps[LENS_LANES];
+  for (int j = 0; j < LENS_LANES; ++j) {
+    sum[0][j] = sum[1][j] = sum[2][j] = LENS_LITERAL(0.0);
+    valid[j] = steps[j] = 0;
+  }
+  for (int s = 0; s < spp; ++s) {
+    LENS_REAL sx[LENS_LANES], sy[LENS_LANES], su[LENS_LANES], sv[LENS_LANES];
+    for (int j = 0; j < LENS_LANES; ++j) {
+      const int pixel = first_pixel + first + j, x = pixel % width, y = pixel / width;
+      const LENS_REAL mid = LENS_LITERAL(0.5);
+      sx[j] = -(((LENS_REAL)x + render_uniform(seed, pixel, s, 0)) / (LENS_REAL)width - mid) * sensor_w;
+      sy[j] = (((LENS_REAL)y + render_uniform(seed, pixel, s, 1)) / (LENS_REAL)height - mid) * sensor_h;
+      const LENS_REAL r = sqrt(render_uniform(seed, pixel, s, 2));
+      const LENS_REAL turns = LENS_LITERAL(2.0) * render_uniform(seed, pixel, s, 3);
+      // A lane past the last pixel asks for a point outside the stop: status 3, no work kept.
+      su[j] = first + j < n_pixels ? r * cospi(turns) : LENS_LITERAL(2.0);
+      sv[j] = r * sinpi(turns);
+    }
+    const LENS_REALV sensor[2] = {LENS_CAT(vload, LENS_LANES)(0, sx), LENS_CAT(vload, LENS_LANES)(0, sy)};
+    const LENS_REALV stop[2] = {LENS_CAT(vload, LENS_LANES)(0, su), LENS_CAT(vload, LENS_LANES)(0, sv)};
+    for (int c = 0; c < channels; ++c) {
+      LENS_REALV ray[4], weight, iterations;
+      const LENS_REALV status =
+          lens_sample_aperture_lanes(sensor, stop, (LENS_REALV)(lambdas[c]), stop_scale, ray, &weight, &iterations);
+      LENS_REAL st[LENS_LANES], w[LENS_LANES], it[LENS_LANES], r[4][LENS_LANES];
+      LENS_CAT(vstore, LENS_LANES)(status, 0, st);
+      LENS_CAT(vstore, LENS_LANES)(weight, 0, w);
+      LENS_CAT(vstore, LENS_LANES)(iterations, 0, it);
+      for (int k = 0; k < 4; ++k) LENS_CAT(vstore, LENS_LANES)(ray[k], 0, r[k]);
+      for (int j = 0; j < LENS_LANES; ++j) {
+        if (st[j] != LENS_LITERAL(0.0) || !(w[j] > LENS_LITERAL(0.0))) continue;
+        ++valid[j];
+        steps[j] += (int)it[j];
+        const LENS_REAL one_ray[4] = {r[0][j], r[1][j], r[2][j], r[3][j]};
+        LENS_REAL radiance[3];
+        render_radiance(primitives, n_primitives, texels, one_ray, radiance);
+        if (channels == 3)
+          sum[c][j] += w[j] * radiance[c];
+        else
+          for (int k = 0; k < 3; ++k) sum[k][j] += w[j] * radiance[k];
+      }
+    }
+  }
+  for (int j = 0; j < LENS_LANES && first + j < n_pixels; ++j) {
+    for (int k = 0; k < 3; ++k) rgb[3 * (first + j) + k] = sum[k][j];
+    counts[2 * (first + j)] = valid[j];
+    counts[2 * (first + j) + 1] = steps[j];
+  }
+}
+#endif

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <functional>
 #include <vector>
 
 #include "compile/eval_plan.h"
@@ -177,40 +178,43 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
   line("");
 
   // The positions and their derivatives by the ray at one input, every monomial computed once.
-  auto system_function = [&](const std::string& name, const DifferentiatedSums& d, int n_out, const std::string& what) {
+  // R: the real type (P_REAL, or P_REALV for the lanes form); the functions of the lanes form
+  // have the same text on vectors and the suffix "_lanes".
+  auto system_function = [&](const std::string& name, const DifferentiatedSums& d, int n_out, const std::string& what,
+                             const std::string& T, const std::string& suffix) {
     const EvalPlan& plan = d.sums.plan;
     const Source src(P, plan);
     line(fmt::format("// {}", what));
-    line(fmt::format("{} void {}_{}(const {} in[5], {} f[{}], {} df[{}][4]) {{", helper, p, name, R, R, n_out, R,
-                     n_out));
+    line(fmt::format("{} void {}_{}{}(const {} in[5], {} f[{}], {} df[{}][4]) {{", helper, p, name, suffix, T, T,
+                     n_out, T, n_out));
     auto used = [&](int v) { return plan.monomials[static_cast<std::size_t>(1 + v)].used; };
     static const char* const kRay[4] = {"x", "y", "dx", "dy"};
     if (symmetric) {
       if (used(0) || used(1) || used(2))
-        line(fmt::format("  const {} x = in[0], y = in[1], dx = in[2], dy = in[3];", R));
+        line(fmt::format("  const {} x = in[0], y = in[1], dx = in[2], dy = in[3];", T));
       static const char* const kInvariants[3] = {"rho = x * x + y * y", "mu = dx * dx + dy * dy",
                                                  "nu = x * dx + y * dy"};
       for (int v = 0; v < 3; ++v)
-        if (used(v)) line(fmt::format("  const {} {};", R, kInvariants[v]));
+        if (used(v)) line(fmt::format("  const {} {};", T, kInvariants[v]));
     } else {
       for (int v = 0; v < 4; ++v)
-        if (used(v)) line(fmt::format("  const {} {} = in[{}];", R, kRay[v], v));
+        if (used(v)) line(fmt::format("  const {} {} = in[{}];", T, kRay[v], v));
     }
-    if (nv == 5 && used(slot_vars - 1)) line(fmt::format("  const {} dl = in[4] - {};", R, L(lens.wavelength_nm)));
+    if (nv == 5 && used(slot_vars - 1)) line(fmt::format("  const {} dl = in[4] - {};", T, L(lens.wavelength_nm)));
     for (std::size_t i = plan.first_product(); i < plan.monomials.size(); ++i)
-      line(fmt::format("  const {} {} = {} * {};", R, src.slot_name(i), src.slot_name(plan.monomials[i].parent),
+      line(fmt::format("  const {} {} = {} * {};", T, src.slot_name(i), src.slot_name(plan.monomials[i].parent),
                        src.slot_name(1 + plan.monomials[i].var)));
     if (symmetric) {
       // Polynomials 2k and 2k + 1 are the a and b of position k.
       for (int k = 0; k < n_out / 2; ++k) {
         line(fmt::format("  {{  // position {}: a (x, y) + b (dx, dy); a and b with d/drho, d/dmu, d/dnu", k));
         for (int ab = 0; ab < 2; ++ab) {
-          line(fmt::format("    const {} {}[4] = {{", R, ab ? "b" : "a"));
+          line(fmt::format("    const {} {}[4] = {{", T, ab ? "b" : "a"));
           for (int e = 0; e < 4; ++e)
             line(fmt::format("        {}{}", src.sum(d.at(static_cast<std::size_t>(2 * k + ab), e), "        "),
                              e < 3 ? "," : "};"));
         }
-        line(fmt::format("    {}_sample_pair(in, a, b, &f[{}], &df[{}]);", p, 2 * k, 2 * k));
+        line(fmt::format("    {}_sample_pair{}(in, a, b, &f[{}], &df[{}]);", p, suffix, 2 * k, 2 * k));
         line("  }");
       }
     } else {
@@ -223,21 +227,21 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
     line("}");
     line("");
   };
-  if (symmetric) {
+  auto pair_function = [&](const std::string& T, const std::string& suffix) {
     line("// The position a (x, y) + b (dx, dy) and its derivatives by the ray (x, y, dx, dy): a and b");
     line("// ({value, d/drho, d/dmu, d/dnu}) depend on it through rho = x^2 + y^2, mu = dx^2 + dy^2 and");
     line("// nu = x dx + y dy (the chain rule).");
-    line(fmt::format("{} void {}_sample_pair(const {} in[5], const {} a[4], const {} b[4], {} p[2], {} dp[2][4]) {{",
-                     helper, p, R, R, R, R, R));
-    line(fmt::format("  const {} x = in[0], y = in[1], dx = in[2], dy = in[3], two = {};", R, L(2.0)));
+    line(fmt::format("{} void {}_sample_pair{}(const {} in[5], const {} a[4], const {} b[4], {} p[2], {} dp[2][4]) {{",
+                     helper, p, suffix, T, T, T, T, T));
+    line(fmt::format("  const {} x = in[0], y = in[1], dx = in[2], dy = in[3], two = {};", T, L(2.0)));
     line(
         fmt::format("  const {} ga[4] = {{two * x * a[1] + dx * a[3], two * y * a[1] + dy * a[3], "
                     "two * dx * a[2] + x * a[3], two * dy * a[2] + y * a[3]}};",
-                    R));
+                    T));
     line(
         fmt::format("  const {} gb[4] = {{two * x * b[1] + dx * b[3], two * y * b[1] + dy * b[3], "
                     "two * dx * b[2] + x * b[3], two * dy * b[2] + y * b[3]}};",
-                    R));
+                    T));
     line("  p[0] = a[0] * x + b[0] * dx;");
     line("  p[1] = a[0] * y + b[0] * dy;");
     line("  for (int v = 0; v < 4; ++v) {");
@@ -250,22 +254,24 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
     line("  dp[1][3] += b[0];");
     line("}");
     line("");
-  }
-  system_function("sample_system", newton_sums, n_f,
-                  fmt::format("f = the {}stop position, df[k][v] = d f[k] / d in[v]{}.", forward ? "sensor and " : "",
-                              symmetric ? " (the rotationally symmetric form)" : ""));
-  if (forward)
-    system_function("sample_direction", direction_sums, 2,
-                    "f = the direction at the sensor, df its derivatives by the ray: the weight's Jacobian.");
+  };
+  const std::string system_what =
+      fmt::format("f = the {}stop position, df[k][v] = d f[k] / d in[v]{}.", forward ? "sensor and " : "",
+                  symmetric ? " (the rotationally symmetric form)" : "");
+  const std::string direction_what =
+      "f = the direction at the sensor, df its derivatives by the ray: the weight's Jacobian.";
+  if (symmetric) pair_function(R, "");
+  system_function("sample_system", newton_sums, n_f, system_what, R, "");
+  if (forward) system_function("sample_direction", direction_sums, 2, direction_what, R, "");
 
   // Forward, Newton starts from the axis ray: there the residual and the Jacobian are the
   // polynomials' constant and linear terms (functions of the wavelength only).
+  std::function<void(const std::string&, const std::string&)> linear_function;
   if (forward) {
     std::vector<const SparsePoly*> linear = {&lens.main[0], &lens.main[1], &lens.apertures[stop].x,
                                              &lens.apertures[stop].y};
     line("// The positions and their derivatives at the axis ray, (x, y, dx, dy) = 0: the polynomials'");
     line("// terms of degree 0 and 1 in the ray (the paraxial system at this wavelength).");
-    line(fmt::format("{} void {}_sample_linear({} lambda_nm, {} f[4], {} df[4][4]) {{", helper, p, R, R, R));
     bool uses_dl = false;
     auto at_axis = [&](const SparsePoly& q, int var) {  // var -1: the constant terms
       std::string sum;
@@ -286,13 +292,17 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
       for (int v = 0; v < 4; ++v)
         body += fmt::format("  df[{}][{}] = {};\n", k, v, at_axis(*linear[static_cast<std::size_t>(k)], v));
     }
-    if (uses_dl)
-      line(fmt::format("  const {} dl = lambda_nm - {};", R, L(lens.wavelength_nm)));
-    else
-      line("  (void)lambda_nm;");
-    out += body;
-    line("}");
-    line("");
+    linear_function = [&, body, uses_dl](const std::string& T, const std::string& suffix) {
+      line(fmt::format("{} void {}_sample_linear{}({} lambda_nm, {} f[4], {} df[4][4]) {{", helper, p, suffix, T, T, T));
+      if (uses_dl)
+        line(fmt::format("  const {} dl = lambda_nm - {};", T, L(lens.wavelength_nm)));
+      else
+        line("  (void)lambda_nm;");
+      out += body;
+      line("}");
+      line("");
+    };
+    linear_function(R, "");
   }
 
   // Gaussian elimination with partial pivoting, written out for the size at hand: with
@@ -369,6 +379,13 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
   line("  return s;");
   line("}");
   line("");
+  if (spelling.target == Target::opencl && forward) {
+    const std::string V = P + "_REALV";
+    line(fmt::format("{} {} {}_sample_merit_lanes(const {} F[4]) {{", helper, V, p, V));
+    line(fmt::format("  return F[0] * F[0] + F[1] * F[1] + F[2] * F[2] + F[3] * F[3];"));
+    line("}");
+    line("");
+  }
 
   // The solver.
   const std::string entry = *spelling.entry ? std::string(spelling.entry) + " " : std::string();
@@ -550,6 +567,175 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
   line(fmt::format("{}o[6] = ({})iterations;", in, R));
   if (*spelling.batch_close) line(spelling.batch_close);
   line("}");
+  if (spelling.target == Target::opencl && forward) {
+    // The lanes form (OpenCL): the same solver on P_LANES samples at once, as the trace's lanes
+    // form is the trace on vectors. Each lane takes the scalar solver's steps: a lane that has
+    // converged, failed or been rejected keeps its values (selects, not branches) while the others
+    // go on, and the loops end when no lane is left.
+    const std::string V = P + "_REALV";
+    line("");
+    line(fmt::format("// ---- Aperture sampling on {}_LANES samples at once (the lanes form) ----", P));
+    line(fmt::format("#define {}_SAMPLE_LANES 1  // {}_sample_aperture_lanes is defined", P, p));
+    if (symmetric) pair_function(V, "_lanes");
+    system_function("sample_system", newton_sums, n_f, system_what, V, "_lanes");
+    system_function("sample_direction", direction_sums, 2, direction_what, V, "_lanes");
+    linear_function(V, "_lanes");
+    // Gaussian elimination with partial pivoting on vectors: 1 in the lanes where a is regular.
+    auto solve_lanes = [&](const std::string& name, const std::vector<std::string>& rhs) {
+      std::string args;
+      for (const std::string& r : rhs) args += fmt::format(", {} {}[4]", V, r);
+      line(fmt::format("{} {} {}_{}_lanes({} a[4][4]{}) {{", helper, V, p, name, V, args));
+      line(fmt::format("  const {0} zero = ({0})({1}), one = ({0})({2});", V, L(0.0), L(1.0)));
+      line("  " + V + " regular = one;");
+      for (int c = 0; c < 4; ++c) {
+        for (int r = c + 1; r < 4; ++r) {
+          line(fmt::format("  {{  // row {} up in the lanes where its pivot is larger", r));
+          line(fmt::format("    const {} up = select(zero, one, fabs(a[{}][{}]) > fabs(a[{}][{}]));", V, r, c, c, c));
+          auto exchange = [&](const std::string& lo, const std::string& hi) {
+            line(fmt::format("    {{ const {} t = {}; {} = select(t, {}, up == one); {} = select({}, t, up == one); }}",
+                             V, lo, lo, hi, hi, hi));
+          };
+          for (int k = c; k < 4; ++k) exchange(fmt::format("a[{}][{}]", c, k), fmt::format("a[{}][{}]", r, k));
+          for (const std::string& v : rhs) exchange(fmt::format("{}[{}]", v, c), fmt::format("{}[{}]", v, r));
+          line("  }");
+        }
+        line(fmt::format("  regular = select(zero, regular, fabs(a[{0}][{0}]) > zero);", c));
+        line(fmt::format("  const {} inverse{} = one / a[{}][{}];", V, c, c, c));
+        for (int r = c + 1; r < 4; ++r) {
+          line(fmt::format("  {{ const {} m = a[{}][{}] * inverse{};", V, r, c, c));
+          for (int k = c + 1; k < 4; ++k) line(fmt::format("    a[{0}][{1}] -= m * a[{2}][{1}];", r, k, c));
+          for (const std::string& v : rhs) line(fmt::format("    {0}[{1}] -= m * {0}[{2}];", v, r, c));
+          line("  }");
+        }
+      }
+      for (int r = 3; r >= 0; --r)
+        for (const std::string& v : rhs) {
+          std::string e = fmt::format("  {}[{}] = ({}[{}]", v, r, v, r);
+          for (int k = r + 1; k < 4; ++k) e += fmt::format(" - a[{}][{}] * {}[{}]", r, k, v, k);
+          line(e + fmt::format(") * inverse{};", r));
+        }
+      line("  return regular;");
+      line("}");
+      line("");
+    };
+    solve_lanes("sample_solve", {"b"});
+    solve_lanes("sample_solve2", {"b", "c"});
+    line(fmt::format("{} void {}_sample_residual_lanes(const {} z[4], const {} sensor[2], const {} target[2], {} in[5],",
+                     helper, p, V, V, V, V));
+    line(fmt::format("                                      {} F[4], {} J[4][4]) {{", V, V));
+    line(fmt::format("  {} f[4], df[4][4];", V));
+    line("  for (int k = 0; k < 4; ++k) in[k] = z[k];");
+    line(fmt::format("  {}_sample_system_lanes(in, f, df);", p));
+    line("  F[0] = f[0] - sensor[0]; F[1] = f[1] - sensor[1]; F[2] = f[2] - target[0]; F[3] = f[3] - target[1];");
+    line("  for (int k = 0; k < 4; ++k) for (int v = 0; v < 4; ++v) J[k][v] = df[k][v];");
+    line("}");
+    line("");
+    line(fmt::format("// {}_sample_aperture_status on {}_LANES samples: returns the status per lane (0 converged,", p,
+                     P));
+    line("// 1 no convergence, 2 blocked, 3 bad input, as reals); ray, weight and iterations per lane as there.");
+    line(fmt::format("static inline {0} {1}_sample_aperture_lanes(const {0} sensor[2], const {0} stop[2], {0} lambda_nm,",
+                     V, p));
+    line(fmt::format("                                          {} stop_scale, {} ray[4], {}* weight, {}* iterations) {{",
+                     R, V, V, V));
+    line(fmt::format("  const {0} zero = ({0})({1}), one = ({0})({2}), nan_value = ({0})(NAN);", V, L(0.0), L(1.0)));
+    line("  for (int k = 0; k < 4; ++k) ray[k] = nan_value;");
+    line("  *weight = zero;");
+    line("  *iterations = zero;");
+    line(fmt::format("  if (!(stop_scale > {} && stop_scale <= {})) return ({})({});", L(0.0), L(1.0), V, L(3.0)));
+    line(fmt::format("  const {} input_ok = select(zero, one, sensor[0] - sensor[0] == zero && sensor[1] - sensor[1] == zero &&",
+                     V));
+    line("                                   lambda_nm > zero && stop[0] * stop[0] + stop[1] * stop[1] <= one);");
+    line(fmt::format("  const {} radius = {} * stop_scale;", R, L(lens.apertures[stop].radius)));
+    line(fmt::format("  const {} target[2] = {{stop[0] * radius, stop[1] * radius}};", V));
+    line(fmt::format("  {} in[5] = {{zero, zero, zero, zero, lambda_nm}};", V));
+    line(fmt::format("  {} z[4] = {{zero, zero, zero, zero}}, F[4], J[4][4];", V));
+    line("  // The paraxial guess: one full step from the axis ray solves the linear part.");
+    line(fmt::format("  {}_sample_linear_lanes(lambda_nm, F, J);", p));
+    line("  F[0] -= sensor[0]; F[1] -= sensor[1]; F[2] -= target[0]; F[3] -= target[1];");
+    line(fmt::format("  {{ {} step[4] = {{-F[0], -F[1], -F[2], -F[3]}};", V));
+    line(fmt::format("    const {} regular = {}_sample_solve_lanes(J, step);", V, p));
+    line("    for (int k = 0; k < 4; ++k)");
+    line(fmt::format("      z[k] = select(z[k], step[k], regular == one && step[2] * step[2] + step[3] * step[3] < {});",
+                     L(1.0)));
+    line("  }");
+    line(fmt::format("  {}_sample_residual_lanes(z, sensor, target, in, F, J);", p));
+    line(fmt::format("  {} active = input_ok, converged = zero, steps = zero;", V));
+    line("  for (int it = 0; it <= 30; ++it) {");
+    line(fmt::format("    {} worst = zero;", V));
+    line("    for (int k = 0; k < 4; ++k) worst = fmax(worst, fabs(F[k]));");
+    line(fmt::format("    const {} finite = select(zero, one, worst - worst == zero);", V));
+    line(fmt::format("    const {} done = select(zero, one, active == one && finite == one && worst < {}_SAMPLE_TOLERANCE);",
+                     V, P));
+    line("    converged = select(converged, one, done == one);");
+    line(fmt::format("    steps = select(steps, ({})(({})it), done == one);", V, R));
+    line("    active = select(zero, active, finite == one && done == zero);");
+    line("    if (it == 30 || !any(active == one)) break;");
+    line("    // Solved on a copy: the lanes that have converged keep their Jacobian for the weight.");
+    line(fmt::format("    {} step[4] = {{-F[0], -F[1], -F[2], -F[3]}}, A[4][4];", V));
+    line("    for (int k = 0; k < 4; ++k) for (int v = 0; v < 4; ++v) A[k][v] = J[k][v];");
+    line(fmt::format("    active = select(zero, active, {}_sample_solve_lanes(A, step) == one);", p));
+    line(fmt::format("    const {} merit = {}_sample_merit_lanes(F);", V, p));
+    line(fmt::format("    {} alpha = one, pending = active, zt[4], Ft[4], Jt[4][4];", V));
+    line("    for (int halving = 0; halving < 12 && any(pending == one); ++halving) {");
+    line(fmt::format("      {} zc[4], Fc[4], Jc[4][4], inc[5] = {{zero, zero, zero, zero, lambda_nm}};", V));
+    line("      for (int k = 0; k < 4; ++k) zc[k] = z[k] + alpha * step[k];");
+    line(fmt::format("      {}_sample_residual_lanes(zc, sensor, target, inc, Fc, Jc);", p));
+    line(fmt::format("      const {} mt = {}_sample_merit_lanes(Fc);", V, p));
+    // A direction; in the fit's pupil and angle variables, an angle below 90 degrees.
+    line(fmt::format("      const {} take = select(zero, one, pending == one && zc[2] * zc[2] + zc[3] * zc[3] < {} &&",
+                     V, L(lens.input.pupil_angle ? M_PI * M_PI / 4 : 1.0)));
+    line(fmt::format("                                        mt - mt == zero && mt < ({} - {} * alpha) * merit);",
+                     L(1.0), L(1e-4)));
+    line("      for (int k = 0; k < 4; ++k) {");
+    line("        zt[k] = select(zt[k], zc[k], take == one);");
+    line("        Ft[k] = select(Ft[k], Fc[k], take == one);");
+    line("        for (int v = 0; v < 4; ++v) Jt[k][v] = select(Jt[k][v], Jc[k][v], take == one);");
+    line("      }");
+    line("      pending = select(pending, zero, take == one);");
+    line(fmt::format("      alpha = select(alpha, alpha * {}, pending == one);", L(0.5)));
+    line("    }");
+    line("    active = select(zero, active, pending == zero);  // the lanes none of whose steps was accepted stop");
+    line("    for (int k = 0; k < 4; ++k) {");
+    line("      z[k] = select(z[k], zt[k], active == one);");
+    line("      F[k] = select(F[k], Ft[k], active == one);");
+    line("      for (int v = 0; v < 4; ++v) J[k][v] = select(J[k][v], Jt[k][v], active == one);");
+    line("    }");
+    line("  }");
+    line("  *iterations = steps;");
+    line(fmt::format("  {} status = select(({})({}), one, input_ok == one);", V, V, L(3.0)));
+    line("  for (int k = 0; k < 4; ++k) in[k] = z[k];");
+    line(fmt::format("  {} traced[4], t, ray_in[5] = {{in[0], in[1], in[2], in[3], lambda_nm}};", V));
+    if (lens.input.pupil_angle) {
+      line("  {  // Newton ran in the fit's variables: back to the ray");
+      line(fmt::format("    const {} theta = sqrt(in[2] * in[2] + in[3] * in[3]);", V));
+      line(fmt::format("    const {} g = select(one - theta * theta * {}, sin(theta) / theta, theta > {});", V,
+                       L(1.0 / 6.0), L(1e-4)));
+      line(fmt::format("    const {} to_pupil = {} / cos(theta);", V, L(lens.input.pupil_mm)));
+      line("    ray_in[2] = g * in[2];");
+      line("    ray_in[3] = g * in[3];");
+      line("    ray_in[0] = in[0] - to_pupil * ray_in[2];");
+      line("    ray_in[1] = in[1] - to_pupil * ray_in[3];");
+      line("  }");
+    }
+    line(fmt::format("  const {} pass = {}_trace_lanes(ray_in, traced, &t);", V, p));
+    if (lens.lambert) line("  t /= sqrt(one - traced[2] * traced[2] - traced[3] * traced[3]);");
+    line(fmt::format("  {} cu[4] = {{zero, zero, ({})(radius), zero}}, cv[4] = {{zero, zero, zero, ({})(radius)}};", V,
+                     V, V));
+    line(fmt::format("  const {} regular = {}_sample_solve2_lanes(J, cu, cv);", V, p));
+    line(fmt::format("  {} m[2][2], direction[2], K[2][4];", V));
+    line(fmt::format("  {}_sample_direction_lanes(in, direction, K);", p));
+    line("  for (int e = 0; e < 2; ++e) {");
+    line("    m[e][0] = m[e][1] = zero;");
+    line("    for (int v = 0; v < 4; ++v) { m[e][0] += K[e][v] * cu[v]; m[e][1] += K[e][v] * cv[v]; }");
+    line("  }");
+    line(fmt::format("  status = select(status, ({})({}), converged == one && pass != one);", V, L(2.0)));
+    line("  status = select(status, zero, converged == one && pass == one && regular == one);");
+    line(fmt::format("  *weight = select(zero, {} * t * fabs(m[0][0] * m[1][1] - m[0][1] * m[1][0]), status == zero);",
+                     L(M_PI)));
+    line("  for (int k = 0; k < 4; ++k) ray[k] = select(nan_value, ray_in[k], status == zero);");
+    line("  return status;");
+    line("}");
+  }
   return out;
 }
 

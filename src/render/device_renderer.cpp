@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "base/error.h"
+#include "device/validate.h"
 #include "emit/emitter.h"
 #include "render/flare.h"
 
@@ -82,7 +83,11 @@ Image render_device(OpenCLContext& device, const Lens& lens, const CompiledLens&
   if (o.double_precision && !device.info().fp64)
     throw Error("--double", "the device " + device.info().to_string() + " has no double precision");
   const auto start = std::chrono::steady_clock::now();
-  Kernel kernel = device.kernel(render_kernel_source(compiled, o.double_precision), "-cl-std=CL1.2", "lens_render");
+  // A forward lens renders kKernelLanes (LENS_LANES) pixels per work item through the sampler's lanes form;
+  // a reverse one, whose sampler has no lanes form, one pixel per work item.
+  const bool lanes = !compiled.reverse;
+  Kernel kernel = device.kernel(render_kernel_source(compiled, o.double_precision), "-cl-std=CL1.2",
+                                lanes ? "lens_render_lanes" : "lens_render");
 
   Image image;
   image.width = plan.width;
@@ -109,14 +114,24 @@ Image render_device(OpenCLContext& device, const Lens& lens, const CompiledLens&
     DeviceBuffer counts = device.create_buffer(2 * block * sizeof(cl_int), CL_MEM_WRITE_ONLY);
     for (std::size_t first = 0; first < n_pixels; first += block) {
       const std::size_t n = std::min(block, n_pixels - first);
-      kernel.set_args(
-          primitive_buffer, static_cast<cl_int>(n_packed), texel_buffer, rgb, counts, static_cast<cl_int>(first),
-          static_cast<cl_int>(n), static_cast<cl_int>(plan.width), static_cast<cl_int>(plan.height),
-          static_cast<cl_int>(o.spp), static_cast<Real>(plan.sensor_width_mm), static_cast<Real>(plan.sensor_height_mm),
-          static_cast<Real>(o.stop_scale), static_cast<cl_ulong>(o.seed), static_cast<cl_int>(plan.channels),
-          static_cast<Real>(plan.lambda_nm[0]), static_cast<Real>(plan.lambda_nm[1]),
-          static_cast<Real>(plan.lambda_nm[2]), static_cast<cl_int>(compiled.reverse ? 1 : 0));
-      kernel_ms += device.run(kernel, (n + group - 1) / group * group, group);
+      const auto common = [&](auto&&... rest) {
+        kernel.set_args(primitive_buffer, static_cast<cl_int>(n_packed), texel_buffer, rgb, counts,
+                        static_cast<cl_int>(first), static_cast<cl_int>(n), static_cast<cl_int>(plan.width),
+                        static_cast<cl_int>(plan.height), static_cast<cl_int>(o.spp),
+                        static_cast<Real>(plan.sensor_width_mm), static_cast<Real>(plan.sensor_height_mm),
+                        static_cast<Real>(o.stop_scale), static_cast<cl_ulong>(o.seed),
+                        static_cast<cl_int>(plan.channels), static_cast<Real>(plan.lambda_nm[0]),
+                        static_cast<Real>(plan.lambda_nm[1]), static_cast<Real>(plan.lambda_nm[2]), rest...);
+      };
+      if (lanes) {
+        common();
+        // In work-groups of 8, as the trace's lanes kernels run (device/validate.cpp).
+        const std::size_t items = (n + kKernelLanes - 1) / kKernelLanes;
+        kernel_ms += device.run(kernel, (items + 7) / 8 * 8, 8);
+      } else {
+        common(static_cast<cl_int>(1));
+        kernel_ms += device.run(kernel, (n + group - 1) / group * group, group);
+      }
       const std::vector<Real> sums = device.read<Real>(rgb, 3 * n);
       const std::vector<cl_int> c = device.read<cl_int>(counts, 2 * n);
       for (std::size_t i = 0; i < n; ++i) {

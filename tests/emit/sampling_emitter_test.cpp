@@ -127,6 +127,118 @@ TEST_CASE("sampling emitter: the kernel agrees with ApertureSampler on PoCL", "[
   }
 }
 
+TEST_CASE("sampling emitter: the lanes form takes each lane through the scalar solver's steps", "[opencl][pocl]") {
+  // lens_sample_aperture_lanes on 16 points at once against lens_sample_rays one point per work
+  // item: the same status, iterations, ray and weight in every lane, for a symmetric lens (and
+  // spectral), a fit in the pupil and angle variables, and a lens of cylinders (general form);
+  // with points outside the stop (status 3), blocked ones, and a last, partial group.
+  OpenCLContext context;
+  const std::string test_kernel = R"(
+__kernel void lanes_sample(__global const LENS_REAL* points, __global LENS_REAL* out, int n, LENS_REAL stop_scale) {
+  const int first = (int)get_global_id(0) * LENS_LANES;
+  LENS_REAL a[5][LENS_LANES];
+  for (int j = 0; j < LENS_LANES; ++j)
+    for (int k = 0; k < 5; ++k) a[k][j] = points[5 * (first + j < n ? first + j : n - 1) + k];
+  const LENS_REALV sensor[2] = {LENS_CAT(vload, LENS_LANES)(0, a[0]), LENS_CAT(vload, LENS_LANES)(0, a[1])};
+  const LENS_REALV stop[2] = {LENS_CAT(vload, LENS_LANES)(0, a[2]), LENS_CAT(vload, LENS_LANES)(0, a[3])};
+  LENS_REALV ray[4], weight, iterations;
+  const LENS_REALV status = lens_sample_aperture_lanes(sensor, stop, LENS_CAT(vload, LENS_LANES)(0, a[4]), stop_scale,
+                                                       ray, &weight, &iterations);
+  LENS_REAL r[7][LENS_LANES];
+  for (int k = 0; k < 4; ++k) LENS_CAT(vstore, LENS_LANES)(ray[k], 0, r[k]);
+  LENS_CAT(vstore, LENS_LANES)(weight, 0, r[4]);
+  LENS_CAT(vstore, LENS_LANES)(status, 0, r[5]);
+  LENS_CAT(vstore, LENS_LANES)(iterations, 0, r[6]);
+  for (int j = 0; j < LENS_LANES && first + j < n; ++j)
+    for (int k = 0; k < 7; ++k) out[7 * (first + j) + k] = r[k][j];
+}
+)";
+  struct Case {
+    const char* lens;
+    bool fit, spectral;
+    int degree;
+  };
+  for (const Case& k : {Case{"double_gauss_50mm.json", false, false, 5}, Case{"double_gauss_50mm.json", false, true, 5},
+                        Case{"wide_angle_28mm.json", true, false, 7}, Case{"anamorphic.json", false, false, 5}}) {
+    const Lens lens = lens_file(k.lens);
+    CompileOptions o;
+    o.degree = k.degree;
+    o.fit = k.fit;
+    o.spectral = k.spectral;
+    const CompiledLens c = compile_lens(lens, o);
+    REQUIRE(c.input.pupil_angle == k.fit);
+    // Points over the sensor (to its corners and a little past them) and the stop disc, a few
+    // outside it; and one more where that is a multiple of 16, so that the last group is partial.
+    std::vector<double> points;
+    for (double fx : {0.0, 0.3, 0.7, 1.05})
+      for (double fy : {0.0, -0.5, 0.8, 1.05})
+        for (int i = 0; i < 9; ++i)
+          for (int j = 0; j < 9; ++j) {
+            const double u = -1.1 + 2.2 * i / 8, v = -1.1 + 2.2 * j / 8;
+            if (u * u + v * v > 1.4) continue;
+            const double lambda = k.spectral ? 450 + 25 * ((i + j) % 10) : c.wavelength_nm;
+            points.insert(points.end(), {fx * lens.sensor_width_mm / 2, fy * lens.sensor_height_mm / 2, u, v, lambda});
+          }
+    if (points.size() / 5 % 16 == 0) points.insert(points.end(), {1.0, -2.0, 0.2, 0.3, c.wavelength_nm});
+    const int n = static_cast<int>(points.size() / 5);
+    REQUIRE(n % 16 != 0);
+    for (bool dp : {true, false}) {
+      if (dp && !context.info().fp64) continue;
+      EmitOptions e;
+      e.prefix = "lens";
+      e.double_precision = dp;
+      const std::string source = emit_opencl(c, e) + test_kernel;
+      Kernel scalar = context.kernel(source, "-Werror", "lens_sample_rays");
+      Kernel lanes = context.kernel(source, "-Werror", "lanes_sample");
+      for (double scale : {1.0, 0.5}) {
+        INFO(k.lens << (k.fit ? " fit" : "") << (k.spectral ? " spectral" : "") << ", double " << dp
+                    << ", stop scale " << scale);
+        auto run = [&](Kernel& kernel, std::size_t items) {
+          std::vector<double> result(7 * n);
+          if (dp) {
+            DeviceBuffer in = context.upload(points);
+            DeviceBuffer out = context.create_output_buffer(7 * n * sizeof(double));
+            kernel.set_args(in, out, n, scale);
+            context.run(kernel, items);
+            result = context.read<double>(out, 7 * n);
+          } else {
+            const std::vector<float> pf(points.begin(), points.end());
+            DeviceBuffer in = context.upload(pf);
+            DeviceBuffer out = context.create_output_buffer(7 * n * sizeof(float));
+            kernel.set_args(in, out, n, static_cast<float>(scale));
+            context.run(kernel, items);
+            const std::vector<float> f = context.read<float>(out, 7 * n);
+            result.assign(f.begin(), f.end());
+          }
+          return result;
+        };
+        const std::vector<double> one = run(scalar, n), many = run(lanes, (n + 15) / 16);
+        int valid = 0, blocked_or_bad = 0, mismatched = 0;
+        for (int i = 0; i < n; ++i) {
+          const double *a = &one[7 * i], *b = &many[7 * i];
+          bool same = a[5] == b[5] && a[6] == b[6];
+          if (a[5] == 0) {
+            ++valid;
+            for (int r = 0; r < 5; ++r) same = same && std::abs(a[r] - b[r]) <= (dp ? 1e-12 : 1e-5) * (1 + std::abs(a[r]));
+          } else {
+            ++blocked_or_bad;
+            same = same && b[4] == 0 && std::isnan(b[0]);
+          }
+          if (!same) {
+            ++mismatched;
+            UNSCOPED_INFO("point " << i << ": scalar status " << a[5] << " steps " << a[6] << " ray " << a[0] << " "
+                                   << a[1] << " w " << a[4] << "; lanes status " << b[5] << " steps " << b[6] << " ray "
+                                   << b[0] << " " << b[1] << " w " << b[4]);
+          }
+        }
+        CHECK(mismatched == 0);
+        CHECK(valid > n / 3);
+        CHECK(blocked_or_bad > n / 20);
+      }
+    }
+  }
+}
+
 namespace {
 /// The body of the emitted function `name`, without comments.
 std::string function_body(const std::string& source, const std::string& name) {
