@@ -115,11 +115,12 @@ inline void blob_accepted(const std::string& bytes) {
   } catch (const Error&) {
     return;
   }
-  // What read_blob accepts, write_blob must store byte for byte as it was; a version-3 blob (a
-  // version-4 one that cannot hold obscurations) as the same bytes with version 4 and their checksum.
+  // What read_blob accepts, write_blob must store byte for byte as it was; an older blob
+  // (version 3 cannot hold obscurations, 4 ghosts) as the same bytes with the current version
+  // and their checksum: each version only added flags and the fields behind them.
   std::string expected = bytes;
-  if (static_cast<std::uint8_t>(expected[8]) == 3) {
-    expected[8] = 4;
+  if (static_cast<std::uint8_t>(expected[8]) < POLYOPT_BLOB_VERSION) {
+    expected[8] = static_cast<char>(POLYOPT_BLOB_VERSION);
     const std::uint64_t sum = polyopt_blob_fnv1a64(expected.data(), expected.size() - 8);
     for (int i = 0; i < 8; ++i)
       expected[expected.size() - 8 + i] = static_cast<char>(static_cast<std::uint8_t>(sum >> (8 * i)));
