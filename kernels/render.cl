@@ -1,6 +1,7 @@
 // polyopt render on an OpenCL device (src/render/device_renderer.cpp): appended to the emitted
 // OpenCL C of the compiled lens with the prefix "lens", so it calls the one definition of
-// lens_sample_aperture_status and lens_trace that every target gets. One work item per pixel;
+// lens_sample_aperture_status and lens_trace that every target gets. One work item per pixel
+// (lens_render; lens_render_lanes, at the end, takes LENS_LANES pixels per work item);
 // the same random numbers (src/render/sample_rng.h) and the same flat scene
 // (src/render/scene.h, packed by device_renderer.cpp) as the CPU renderer.
 
