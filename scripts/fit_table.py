@@ -49,6 +49,8 @@ for name, entry in config["lenses"].items():
     options = ["--prune-apertures"] if entry["fit"].get("prune_apertures") else []
     if entry["fit"].get("aperture_degree"):
         options += ["--aperture-degree", str(entry["fit"]["aperture_degree"])]
+    if "fit_pupil_mm" in entry["fit"]:
+        options += ["--fit-pupil-mm", str(entry["fit"]["fit_pupil_mm"])]
     fit = run("validate", path, "--fit", "--degree", str(degree), *options, "--json", *extra)
     bench = run("bench", path, "--fit", "--degree", str(degree), *options, "--rays", "1000000", "--repeat", "3",
                 "--json")

@@ -46,6 +46,8 @@ def options(run):
     flags = ["--prune-apertures"] if run.get("prune_apertures") else []
     if run.get("aperture_degree"):
         flags += ["--aperture-degree", str(run["aperture_degree"])]
+    if "fit_pupil_mm" in run:
+        flags += ["--fit-pupil-mm", str(run["fit_pupil_mm"])]
     return flags
 
 

@@ -29,6 +29,9 @@ void CompileFlags::add(CLI::App* app, bool all) {
   app->add_option("--fit-variables", fit_variables,
                   "With --fit: 'pupil-angle' (default: entrance-pupil position and angle, docs/fitting.md) or 'ray'")
       ->check(CLI::IsMember({"pupil-angle", "ray"}));
+  app->add_option("--fit-pupil-mm", fit_pupil_mm,
+                  "With --fit: the plane of the pupil variable, mm after the first vertex (default: where the real "
+                  "chief rays cross nearest the axis)");
   if (!all) return;
   app->add_flag("--spectral", spectral, "Wavelength as fifth variable (expanded in lambda - lambda0)");
   app->add_flag("--reverse", reverse, "Image -> object (rays start on the sensor)");
@@ -57,6 +60,7 @@ CompileOptions CompileFlags::options() const {
   o.train_rays = train_rays;
   o.seed = seed;
   o.fit_variables = fit_variables == "ray" ? FitVariables::ray : FitVariables::pupil_angle;
+  o.fit_pupil_mm = fit_pupil_mm;
   return o;
 }
 

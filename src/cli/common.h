@@ -39,6 +39,7 @@ struct CompileFlags {
   int max_terms = 0, train_rays = 20000;
   std::uint64_t seed = 1;
   std::string fit_variables = "pupil-angle";
+  double fit_pupil_mm = NAN;
   /// Declares the options; `all` = false leaves out those that change what is compiled beyond
   /// degree, wavelength and fitting (for eval, which takes them from its input).
   void add(CLI::App* app, bool all = true);

@@ -56,6 +56,10 @@ struct CompileOptions {
   /// fit: the variables of a forward fit (InputVariables); `ray` keeps the first-vertex ray, for
   /// comparison.
   FitVariables fit_variables = FitVariables::pupil_angle;
+  /// fit: the plane of the pupil variable, mm after the first vertex (NaN = where the real chief
+  /// rays cross nearest the axis). The fit's error depends on it: the 180-degree fisheye leaves
+  /// 2.5 um RMS over 0-80 % of its field on the chief rays' plane (6.7 mm) and 0.6 um at 9 mm.
+  double fit_pupil_mm = NAN;
 };
 
 /// The inputs a polynomial system was made for: per variable (x, y, dx, dy, lambda - lambda0),

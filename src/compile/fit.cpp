@@ -569,6 +569,13 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
   if (options.train_rays < 1 || options.train_rays > 10'000'000)
     throw Error("--train-rays", fmt::format("must be between 1 and 10000000, got {}", options.train_rays));
   if (options.max_terms < 0) throw Error("--max-terms", fmt::format("must be >= 0, got {}", options.max_terms));
+  if (!std::isnan(options.fit_pupil_mm)) {
+    if (!(std::abs(options.fit_pupil_mm) <= 1e4))
+      throw Error("--fit-pupil-mm", fmt::format("must be a distance within +-10000 mm, got {}", options.fit_pupil_mm));
+    if (out.reverse || options.fit_variables != FitVariables::pupil_angle)
+      throw Error("--fit-pupil-mm", "applies to a forward fit in the pupil and angle variables (not --reverse, not "
+                                    "--fit-variables ray)");
+  }
   const int D = out.degree, N = out.num_vars;
   const bool spectral = N == 5;
   bool rotational = true;
@@ -584,7 +591,8 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
     // of its focal length over the field, and on the paraxial plane its outer field's rays cross
     // so far out that the pupil of the axis is a speck of the scaled range (the 8 mm fisheye's
     // fit of degree 11 goes from 5.1 to 0.7 um over 0-80 % of the field).
-    out.input.pupil_mm = std::isfinite(field.chief_pupil)               ? field.chief_pupil
+    out.input.pupil_mm = std::isfinite(options.fit_pupil_mm)         ? options.fit_pupil_mm
+                         : std::isfinite(field.chief_pupil)               ? field.chief_pupil
                          : std::isfinite(out.paraxial.y.entrance_pupil) ? out.paraxial.y.entrance_pupil
                                                                         : 0.0;
   }

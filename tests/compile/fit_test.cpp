@@ -488,6 +488,15 @@ TEST_CASE("fit: the positions are taken on the plane the real chief rays cross n
     CHECK(spread(z) <= spread(paraxial_pupil));
     // A fisheye's real pupil moves forward with the field: well before the paraxial one.
     if (std::string(name) == "fisheye.json") CHECK(z < paraxial_pupil - 1);
+    // --fit-pupil-mm puts the plane elsewhere: the blob keeps it, and the fit is made on it (its
+    // evaluation agrees with the exact tracer as well as the default's within a factor).
+    CompileOptions moved = o;
+    moved.fit_pupil_mm = z + 1.5;
+    const CompiledLens m = compile(lens, 3, true, moved);
+    CHECK(m.input.pupil_mm == z + 1.5);
+    CHECK(read_blob(write_blob(m), "m.poly").input.pupil_mm == z + 1.5);
+    CHECK(m.fit.train_rms_um < 10 * c.fit.train_rms_um);
+    CHECK(m.fit.train_rms_um != c.fit.train_rms_um);
   }
 }
 
@@ -715,6 +724,17 @@ TEST_CASE("fit cli: bad fit options and an unreachable --target-um", "[fit][cli]
     const Run r = run_polyopt(dir, "compile " + lens_path("singlet.json") + " --fit --max-terms -1 -o out");
     CHECK(r.status == 2);
     CHECK(r.err.rfind("polyopt: error: --max-terms: ", 0) == 0);
+  }
+  {
+    // The pupil plane: a distance, and only where the fit has a pupil variable.
+    const Run far = run_polyopt(dir, "compile " + lens_path("singlet.json") + " --fit --fit-pupil-mm 1e9 -o out");
+    CHECK(far.status == 1);
+    CHECK(far.err == "polyopt: error: --fit-pupil-mm: must be a distance within +-10000 mm, got 1000000000\n");
+    const Run reverse =
+        run_polyopt(dir, "compile " + lens_path("singlet.json") + " --fit --reverse --fit-pupil-mm 3 -o out");
+    CHECK(reverse.status == 1);
+    CHECK(reverse.err.rfind("polyopt: error: --fit-pupil-mm: applies to a forward fit", 0) == 0);
+    CHECK(fs::is_empty(dir / "out"));
   }
   {
     const Run r = run_polyopt(dir, "compile " + lens_path("singlet.json") + " --target-um 0 -o out");

@@ -73,9 +73,10 @@ void check_run(const std::string& name, const std::string& kind, const nlohmann:
                int rays) {
   const Lens lens = load_lens(lens_path(name));
   options.degree = limits.at("degree").get<int>();
-  // The compile options a run may set (compile --prune-apertures, --aperture-degree).
+  // The compile options a run may set (compile --prune-apertures, --aperture-degree, --fit-pupil-mm).
   options.prune_apertures = limits.value("prune_apertures", false);
   options.aperture_degree = limits.value("aperture_degree", 0);
+  options.fit_pupil_mm = limits.value("fit_pupil_mm", NAN);
   ValidateOptions vo;
   vo.compile = options;
   vo.rays = rays;
