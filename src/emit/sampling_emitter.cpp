@@ -676,6 +676,11 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
     line(fmt::format("    active = select(zero, active, {}_sample_solve_lanes(A, step) == one);", p));
     line(fmt::format("    const {} merit = {}_sample_merit_lanes(F);", V, p));
     line(fmt::format("    {} alpha = one, pending = active, zt[4], Ft[4], Jt[4][4];", V));
+    line("    for (int k = 0; k < 4; ++k) {  // every lane's trial starts as its current point");
+    line("      zt[k] = z[k];");
+    line("      Ft[k] = F[k];");
+    line("      for (int v = 0; v < 4; ++v) Jt[k][v] = J[k][v];");
+    line("    }");
     line("    for (int halving = 0; halving < 12 && any(pending == one); ++halving) {");
     line(fmt::format("      {} zc[4], Fc[4], Jc[4][4], inc[5] = {{zero, zero, zero, zero, lambda_nm}};", V));
     line("      for (int k = 0; k < 4; ++k) zc[k] = z[k] + alpha * step[k];");
