@@ -31,6 +31,22 @@ LENS_REAL render_uniform(ulong seed, ulong pixel, ulong sample, uint dim) {
   return (LENS_REAL)(h >> 40) * LENS_LITERAL(5.9604644775390625e-08);
 }
 
+// pixel_sample of sample_rng.h: sample s of pixel (x, y) as a sensor point (mm; the picture is
+// upright, the lens inverts it on the sensor) and a point of the unit disc for the stop.
+void render_sample_point(ulong seed, int pixel, int s, int width, int height, LENS_REAL sensor_w, LENS_REAL sensor_h,
+                         LENS_REAL sensor[2], LENS_REAL stop[2]) {
+  const int x = pixel % width, y = pixel / width;
+  const LENS_REAL mid = LENS_LITERAL(0.5);
+  sensor[0] = -(((LENS_REAL)x + render_uniform(seed, pixel, s, 0)) / (LENS_REAL)width - mid) * sensor_w;
+  sensor[1] = (((LENS_REAL)y + render_uniform(seed, pixel, s, 1)) / (LENS_REAL)height - mid) * sensor_h;
+  const LENS_REAL r = sqrt(render_uniform(seed, pixel, s, 2));
+  // cos and sin of 2 pi u as cospi and sinpi of 2 u: no argument reduction (4 % of the render
+  // with cos and sin).
+  const LENS_REAL turns = LENS_LITERAL(2.0) * render_uniform(seed, pixel, s, 3);
+  stop[0] = r * cospi(turns);
+  stop[1] = r * sinpi(turns);
+}
+
 // chart_pattern of scene.cpp.
 void render_chart(LENS_REAL cx, LENS_REAL cy, LENS_REAL f[3]) {
   const LENS_REAL white = LENS_LITERAL(0.8), black = LENS_LITERAL(0.03);
@@ -108,21 +124,13 @@ __kernel void lens_render(__global const LENS_REAL* primitives, int n_primitives
                           int reverse) {
   const int i = get_global_id(0);
   if (i >= n_pixels) return;
-  const int pixel = first_pixel + i, x = pixel % width, y = pixel / width;
+  const int pixel = first_pixel + i;
   const LENS_REAL lambdas[3] = {lambda0, lambda1, lambda2};
   LENS_REAL sum[3] = {LENS_LITERAL(0.0), LENS_LITERAL(0.0), LENS_LITERAL(0.0)};
   int valid = 0, steps = 0;
   for (int s = 0; s < spp; ++s) {
-    // pixel_sample of sample_rng.h; the picture is upright, the lens inverts it on the sensor.
-    const LENS_REAL mid = LENS_LITERAL(0.5);
-    const LENS_REAL sensor[2] = {
-        -(((LENS_REAL)x + render_uniform(seed, pixel, s, 0)) / (LENS_REAL)width - mid) * sensor_w,
-        (((LENS_REAL)y + render_uniform(seed, pixel, s, 1)) / (LENS_REAL)height - mid) * sensor_h};
-    const LENS_REAL r = sqrt(render_uniform(seed, pixel, s, 2));
-    // cos and sin of 2 pi u as cospi and sinpi of 2 u: no argument reduction (4 % of the render
-    // with cos and sin).
-    const LENS_REAL turns = LENS_LITERAL(2.0) * render_uniform(seed, pixel, s, 3);
-    const LENS_REAL stop[2] = {r * cospi(turns), r * sinpi(turns)};
+    LENS_REAL sensor[2], stop[2];
+    render_sample_point(seed, pixel, s, width, height, sensor_w, sensor_h, sensor, stop);
     for (int c = 0; c < channels; ++c) {
       LENS_REAL ray[4], weight;
       int iterations;
@@ -176,15 +184,13 @@ __kernel void lens_render_lanes(__global const LENS_REAL* primitives, int n_prim
   for (int s = 0; s < spp; ++s) {
     LENS_REAL sx[LENS_LANES], sy[LENS_LANES], su[LENS_LANES], sv[LENS_LANES];
     for (int j = 0; j < LENS_LANES; ++j) {
-      const int pixel = first_pixel + first + j, x = pixel % width, y = pixel / width;
-      const LENS_REAL mid = LENS_LITERAL(0.5);
-      sx[j] = -(((LENS_REAL)x + render_uniform(seed, pixel, s, 0)) / (LENS_REAL)width - mid) * sensor_w;
-      sy[j] = (((LENS_REAL)y + render_uniform(seed, pixel, s, 1)) / (LENS_REAL)height - mid) * sensor_h;
-      const LENS_REAL r = sqrt(render_uniform(seed, pixel, s, 2));
-      const LENS_REAL turns = LENS_LITERAL(2.0) * render_uniform(seed, pixel, s, 3);
+      LENS_REAL sensor[2], stop[2];
+      render_sample_point(seed, first_pixel + first + j, s, width, height, sensor_w, sensor_h, sensor, stop);
+      sx[j] = sensor[0];
+      sy[j] = sensor[1];
       // A lane past the last pixel asks for a point outside the stop: status 3, no work kept.
-      su[j] = first + j < n_pixels ? r * cospi(turns) : LENS_LITERAL(2.0);
-      sv[j] = r * sinpi(turns);
+      su[j] = first + j < n_pixels ? stop[0] : LENS_LITERAL(2.0);
+      sv[j] = stop[1];
     }
     const LENS_REALV sensor[2] = {LENS_CAT(vload, LENS_LANES)(0, sx), LENS_CAT(vload, LENS_LANES)(0, sy)};
     const LENS_REALV stop[2] = {LENS_CAT(vload, LENS_LANES)(0, su), LENS_CAT(vload, LENS_LANES)(0, sv)};

@@ -379,13 +379,6 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
   line("  return s;");
   line("}");
   line("");
-  if (spelling.target == Target::opencl && forward) {
-    const std::string V = P + "_REALV";
-    line(fmt::format("{} {} {}_sample_merit_lanes(const {} F[4]) {{", helper, V, p, V));
-    line(fmt::format("  return F[0] * F[0] + F[1] * F[1] + F[2] * F[2] + F[3] * F[3];"));
-    line("}");
-    line("");
-  }
 
   // The solver.
   const std::string entry = *spelling.entry ? std::string(spelling.entry) + " " : std::string();
@@ -620,6 +613,10 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
     };
     solve_lanes("sample_solve", {"b"});
     solve_lanes("sample_solve2", {"b", "c"});
+    line(fmt::format("{} {} {}_sample_merit_lanes(const {} F[4]) {{", helper, V, p, V));
+    line("  return F[0] * F[0] + F[1] * F[1] + F[2] * F[2] + F[3] * F[3];");
+    line("}");
+    line("");
     line(fmt::format("{} void {}_sample_residual_lanes(const {} z[4], const {} sensor[2], const {} target[2], {} in[5],",
                      helper, p, V, V, V, V));
     line(fmt::format("                                      {} F[4], {} J[4][4]) {{", V, V));
@@ -675,12 +672,9 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
     line("    for (int k = 0; k < 4; ++k) for (int v = 0; v < 4; ++v) A[k][v] = J[k][v];");
     line(fmt::format("    active = select(zero, active, {}_sample_solve_lanes(A, step) == one);", p));
     line(fmt::format("    const {} merit = {}_sample_merit_lanes(F);", V, p));
-    line(fmt::format("    {} alpha = one, pending = active, zt[4], Ft[4], Jt[4][4];", V));
-    line("    for (int k = 0; k < 4; ++k) {  // every lane's trial starts as its current point");
-    line("      zt[k] = z[k];");
-    line("      Ft[k] = F[k];");
-    line("      for (int v = 0; v < 4; ++v) Jt[k][v] = J[k][v];");
-    line("    }");
+    // A lane whose trial is accepted takes it at once: z, F and J change only where a trial is
+    // taken, and a lane stops trying once it has taken one.
+    line(fmt::format("    {} alpha = one, pending = active;", V));
     line("    for (int halving = 0; halving < 12 && any(pending == one); ++halving) {");
     line(fmt::format("      {} zc[4], Fc[4], Jc[4][4], inc[5] = {{zero, zero, zero, zero, lambda_nm}};", V));
     line("      for (int k = 0; k < 4; ++k) zc[k] = z[k] + alpha * step[k];");
@@ -692,19 +686,14 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
     line(fmt::format("                                        mt - mt == zero && mt < ({} - {} * alpha) * merit);",
                      L(1.0), L(1e-4)));
     line("      for (int k = 0; k < 4; ++k) {");
-    line("        zt[k] = select(zt[k], zc[k], take == one);");
-    line("        Ft[k] = select(Ft[k], Fc[k], take == one);");
-    line("        for (int v = 0; v < 4; ++v) Jt[k][v] = select(Jt[k][v], Jc[k][v], take == one);");
+    line("        z[k] = select(z[k], zc[k], take == one);");
+    line("        F[k] = select(F[k], Fc[k], take == one);");
+    line("        for (int v = 0; v < 4; ++v) J[k][v] = select(J[k][v], Jc[k][v], take == one);");
     line("      }");
     line("      pending = select(pending, zero, take == one);");
     line(fmt::format("      alpha = select(alpha, alpha * {}, pending == one);", L(0.5)));
     line("    }");
     line("    active = select(zero, active, pending == zero);  // the lanes none of whose steps was accepted stop");
-    line("    for (int k = 0; k < 4; ++k) {");
-    line("      z[k] = select(z[k], zt[k], active == one);");
-    line("      F[k] = select(F[k], Ft[k], active == one);");
-    line("      for (int v = 0; v < 4; ++v) J[k][v] = select(J[k][v], Jt[k][v], active == one);");
-    line("    }");
     line("  }");
     line("  *iterations = steps;");
     line(fmt::format("  {} status = select(({})({}), one, input_ok == one);", V, V, L(3.0)));

@@ -19,6 +19,24 @@ using namespace polyopt;
 
 namespace {
 Lens lens_file(const std::string& name) { return load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/" + name); }
+
+/// Runs a sampling kernel of the PREFIX_sample_rays signature (points: 5 reals each, out: 7) over
+/// `items` work items, in double or in float, and returns its output as doubles.
+std::vector<double> run_sample_kernel(OpenCLContext& context, Kernel& kernel, const std::vector<double>& points,
+                                      std::size_t items, double stop_scale, bool double_precision) {
+  const int n = static_cast<int>(points.size() / 5);
+  auto run = [&](auto zero) {
+    using Real = decltype(zero);
+    const std::vector<Real> converted(points.begin(), points.end());
+    DeviceBuffer in = context.upload(converted);
+    DeviceBuffer out = context.create_output_buffer(7 * points.size() / 5 * sizeof(Real));
+    kernel.set_args(in, out, n, static_cast<Real>(stop_scale));
+    context.run(kernel, items);
+    const std::vector<Real> r = context.read<Real>(out, 7 * points.size() / 5);
+    return std::vector<double>(r.begin(), r.end());
+  };
+  return double_precision ? run(double(0)) : run(float(0));
+}
 }  // namespace
 
 TEST_CASE(
@@ -86,22 +104,7 @@ TEST_CASE("sampling emitter: the kernel agrees with ApertureSampler on PoCL", "[
       for (double scale : {1.0, 0.5}) {
         INFO("reverse " << reverse << ", double " << dp << ", symmetric form " << symmetric << ", stop scale "
                         << scale);
-        std::vector<double> result(7 * n);
-        if (dp) {
-          DeviceBuffer in = context.upload(points);
-          DeviceBuffer out = context.create_buffer(7 * n * sizeof(double), CL_MEM_WRITE_ONLY);
-          kernel.set_args(in, out, n, scale);
-          context.run(kernel, n);
-          result = context.read<double>(out, 7 * n);
-        } else {
-          const std::vector<float> pf(points.begin(), points.end());
-          DeviceBuffer in = context.upload(pf);
-          DeviceBuffer out = context.create_buffer(7 * n * sizeof(float), CL_MEM_WRITE_ONLY);
-          kernel.set_args(in, out, n, static_cast<float>(scale));
-          context.run(kernel, n);
-          const std::vector<float> f = context.read<float>(out, 7 * n);
-          result.assign(f.begin(), f.end());
-        }
+        const std::vector<double> result = run_sample_kernel(context, kernel, points, n, scale, dp);
         int agree = 0, valid = 0;
         for (int i = 0; i < n; ++i) {
           const double* pt = &points[5 * i];
@@ -193,26 +196,8 @@ __kernel void lanes_sample(__global const LENS_REAL* points, __global LENS_REAL*
       for (double scale : {1.0, 0.5}) {
         INFO(k.lens << (k.fit ? " fit" : "") << (k.spectral ? " spectral" : "") << ", double " << dp
                     << ", stop scale " << scale);
-        auto run = [&](Kernel& kernel, std::size_t items) {
-          std::vector<double> result(7 * n);
-          if (dp) {
-            DeviceBuffer in = context.upload(points);
-            DeviceBuffer out = context.create_output_buffer(7 * n * sizeof(double));
-            kernel.set_args(in, out, n, scale);
-            context.run(kernel, items);
-            result = context.read<double>(out, 7 * n);
-          } else {
-            const std::vector<float> pf(points.begin(), points.end());
-            DeviceBuffer in = context.upload(pf);
-            DeviceBuffer out = context.create_output_buffer(7 * n * sizeof(float));
-            kernel.set_args(in, out, n, static_cast<float>(scale));
-            context.run(kernel, items);
-            const std::vector<float> f = context.read<float>(out, 7 * n);
-            result.assign(f.begin(), f.end());
-          }
-          return result;
-        };
-        const std::vector<double> one = run(scalar, n), many = run(lanes, (n + 15) / 16);
+        const std::vector<double> one = run_sample_kernel(context, scalar, points, n, scale, dp),
+                                  many = run_sample_kernel(context, lanes, points, (n + 15) / 16, scale, dp);
         int valid = 0, blocked_or_bad = 0, mismatched = 0;
         for (int i = 0; i < n; ++i) {
           const double *a = &one[7 * i], *b = &many[7 * i];
