@@ -42,8 +42,8 @@
 #define POLYOPT_BLOB_DEF extern
 #endif
 
-#define POLYOPT_BLOB_VERSION 5u
-#define POLYOPT_BLOB_OLDEST_VERSION 3u /* versions 3 and 4 lack later fields and flags: still read */
+#define POLYOPT_BLOB_VERSION 6u
+#define POLYOPT_BLOB_OLDEST_VERSION 3u /* versions 3 to 5 lack later fields and flags: still read */
 #define POLYOPT_BLOB_BYTE_ORDER_MARK 0x01020304u
 #define POLYOPT_BLOB_HEADER_SIZE 68u  /* fixed header, before the name */
 #define POLYOPT_BLOB_CHECKSUM_SIZE 8u /* FNV-1a 64 at the end */
@@ -53,6 +53,7 @@
 #define POLYOPT_BLOB_FLAG_FITTED 0x4u      /* fitted polynomials: the domain follows the apertures */
 #define POLYOPT_BLOB_FLAG_PUPIL_ANGLE 0x8u /* polynomials of the pupil and angle variables: z follows */
 #define POLYOPT_BLOB_FLAG_GHOSTS 0x10u     /* version 5: the ghost systems follow everything else */
+#define POLYOPT_BLOB_FLAG_RIM_STRETCH 0x20u /* version 6: the pupil variable's stretch follows z */
 #define POLYOPT_BLOB_APERTURE_FLAG_STOP 0x1u
 #define POLYOPT_BLOB_APERTURE_FLAG_OBSCURED 0x2u /* version 4: the obscuration's radius follows the radius */
 #define POLYOPT_BLOB_MESSAGE_SIZE 256            /* enough for every message */
@@ -117,6 +118,10 @@ typedef struct polyopt_blob {
    * them themselves. */
   int pupil_angle;
   double pupil_mm;
+  /* rim_stretch > 0 (version 6, only with pupil_angle): (x~, y~) is then stretched toward the rim
+   * of its domain, radius a = rim_mm: scaled by k = sqrt(2 / (1 + b + sqrt(max((1 + b)^2 - 4 b q,
+   * 0)))), q = |(x~, y~)|^2 / a^2, b = rim_stretch (docs/fitting.md); 0 for none. */
+  double rim_stretch, rim_mm;
   /* The ghosts (lens flare, version 5): num_ghosts two-reflection paths, each with its own system;
    * 0 and NULL for a blob compiled without them. */
   uint32_t num_ghosts;
@@ -210,6 +215,7 @@ typedef struct polyopt_blob__reader {
   int num_vars, degree;
   int fitted;      /* the domain follows the apertures */
   int pupil_angle; /* the pupil distance follows the domain */
+  int rim_stretch; /* the rim radius and the stretch follow the pupil distance */
   uint32_t version;
   int ghosts;               /* the ghost section follows the pupil distance */
   uint32_t num_ghosts;      /* counted by the first pass */
@@ -492,6 +498,17 @@ static int polyopt_blob__read_content(polyopt_blob__reader* r, polyopt_blob* blo
     blob->pupil_angle = 1;
     blob->pupil_mm = z;
   }
+  if (r->rim_stretch) {
+    double rim = 0, stretch = 0;
+    if ((status = polyopt_blob__read_f64(r, "the rim radius", &rim)) != POLYOPT_BLOB_OK) return status;
+    if ((status = polyopt_blob__read_f64(r, "the rim stretch", &stretch)) != POLYOPT_BLOB_OK) return status;
+    if (!(isfinite(rim) && rim > 0))
+      return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "the rim radius %g mm is not positive and finite", rim);
+    if (!(stretch > 0 && stretch < 1))
+      return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "the rim stretch %g is not between 0 and 1", stretch);
+    blob->rim_mm = rim;
+    blob->rim_stretch = stretch;
+  }
   if (r->ghosts && (status = polyopt_blob__read_ghosts(r)) != POLYOPT_BLOB_OK) return status;
   if (r->pos != r->end)
     return polyopt_blob__fail(r, POLYOPT_BLOB_BAD_CONTENT, "%lu unexpected bytes after the last %s",
@@ -578,10 +595,16 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT, "degree %lu is out of range (1 to %d)",
                               (unsigned long)degree, POLYOPT_BLOB_MAX_DEGREE);
   if ((flags & ~(POLYOPT_BLOB_FLAG_REVERSE | POLYOPT_BLOB_FLAG_LAMBERT | POLYOPT_BLOB_FLAG_FITTED |
-                 POLYOPT_BLOB_FLAG_PUPIL_ANGLE | (version >= 5u ? POLYOPT_BLOB_FLAG_GHOSTS : 0u))) != 0)
+                 POLYOPT_BLOB_FLAG_PUPIL_ANGLE | (version >= 5u ? POLYOPT_BLOB_FLAG_GHOSTS : 0u) |
+                 (version >= 6u ? POLYOPT_BLOB_FLAG_RIM_STRETCH : 0u))) != 0)
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT,
-                              "unknown flags 0x%lx (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8%s)",
-                              (unsigned long)flags, version >= 5u ? ", ghosts 0x10" : "");
+                              "unknown flags 0x%lx (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8%s%s)",
+                              (unsigned long)flags, version >= 5u ? ", ghosts 0x10" : "",
+                              version >= 6u ? ", rim stretch 0x20" : "");
+  if ((flags & POLYOPT_BLOB_FLAG_RIM_STRETCH) && !(flags & POLYOPT_BLOB_FLAG_PUPIL_ANGLE))
+    return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT,
+                              "flags 0x%lx: the rim stretch (0x20) needs the pupil and angle variables (0x8)",
+                              (unsigned long)flags);
   if (!(isfinite(lambda0) && lambda0 > 0))
     return polyopt_blob__fail(&r, POLYOPT_BLOB_BAD_CONTENT, "lambda0 %g nm is not a positive finite wavelength",
                               lambda0);
@@ -600,6 +623,7 @@ POLYOPT_BLOB_DEF int polyopt_blob_read(const void* data, size_t size, polyopt_bl
   r.degree = (int)degree;
   r.fitted = (flags & POLYOPT_BLOB_FLAG_FITTED) != 0;
   r.pupil_angle = (flags & POLYOPT_BLOB_FLAG_PUPIL_ANGLE) != 0;
+  r.rim_stretch = (flags & POLYOPT_BLOB_FLAG_RIM_STRETCH) != 0;
   r.ghosts = (flags & POLYOPT_BLOB_FLAG_GHOSTS) != 0;
   r.pos = POLYOPT_BLOB_HEADER_SIZE - 4; /* the name length is the last header field */
   r.end = size - POLYOPT_BLOB_CHECKSUM_SIZE;
@@ -686,6 +710,13 @@ static void polyopt_blob__variables(const polyopt_blob* blob, const double in[5]
     x[1] += to_pupil * in[3];
     x[2] *= g;
     x[3] *= g;
+  }
+  if (blob->rim_stretch > 0) {
+    const double b1 = 1.0 + blob->rim_stretch;
+    const double q = (x[0] * x[0] + x[1] * x[1]) / (blob->rim_mm * blob->rim_mm);
+    const double k = sqrt(2.0 / (b1 + sqrt(fmax(b1 * b1 - 4.0 * blob->rim_stretch * q, 0.0))));
+    x[0] *= k;
+    x[1] *= k;
   }
 }
 
@@ -912,6 +943,12 @@ POLYOPT_BLOB_DEF int polyopt_blob_sample_aperture(const polyopt_blob* blob, cons
   in[0] = x[0], in[1] = x[1], in[2] = x[2], in[3] = x[3], in[4] = lambda_nm;
   if (blob->pupil_angle) { /* Newton ran in the fit's variables: back to the ray */
     const double theta = sqrt(in[2] * in[2] + in[3] * in[3]);
+    if (blob->rim_stretch > 0) { /* the stretched pupil position first */
+      const double rim_t = (in[0] * in[0] + in[1] * in[1]) / (blob->rim_mm * blob->rim_mm);
+      const double rim_k = sqrt(fmax(1.0 + blob->rim_stretch - blob->rim_stretch * rim_t, 0.0));
+      in[0] *= rim_k;
+      in[1] *= rim_k;
+    }
     const double g = theta > 1e-4 ? sin(theta) / theta : 1.0 - theta * theta / 6.0, dz = cos(theta);
     in[2] *= g;
     in[3] *= g;

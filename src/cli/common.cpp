@@ -32,6 +32,9 @@ void CompileFlags::add(CLI::App* app, bool all) {
   app->add_option("--fit-pupil-mm", fit_pupil_mm,
                   "With --fit: the plane of the pupil variable, mm after the first vertex (default: where the real "
                   "chief rays cross nearest the axis)");
+  app->add_option("--fit-rim-stretch", fit_rim_stretch,
+                  "With --fit: stretch the pupil variable toward the rim of its domain, 0 to below 1 (default 0: "
+                  "none; docs/fitting.md)");
   if (!all) return;
   app->add_flag("--spectral", spectral, "Wavelength as fifth variable (expanded in lambda - lambda0)");
   app->add_flag("--reverse", reverse, "Image -> object (rays start on the sensor)");
@@ -61,6 +64,7 @@ CompileOptions CompileFlags::options() const {
   o.seed = seed;
   o.fit_variables = fit_variables == "ray" ? FitVariables::ray : FitVariables::pupil_angle;
   o.fit_pupil_mm = fit_pupil_mm;
+  o.fit_rim_stretch = fit_rim_stretch;
   return o;
 }
 

@@ -11,6 +11,7 @@
 //    obscuration is a second, inner test on the same position polynomials.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <cmath>
@@ -60,6 +61,12 @@ struct CompileOptions {
   /// rays cross nearest the axis). The fit's error depends on it: the 180-degree fisheye leaves
   /// 2.5 um RMS over 0-80 % of its field on the chief rays' plane (6.7 mm) and 0.6 um at 9 mm.
   double fit_pupil_mm = NAN;
+  /// fit: how far the pupil variable is stretched toward the rim of its domain, in [0, 1)
+  /// (InputVariables::rim_stretch; 0 = not at all). A lens whose ray map bends sharply just past
+  /// the rim of its pupil wants it: the f/1.2 Nikkor, whose marginal rays graze total internal
+  /// reflection at surface 6, leaves 1.98 um RMS over 0-80 % of its field at degree 11 without
+  /// and 0.80 um with 0.4.
+  double fit_rim_stretch = 0;
 };
 
 /// The inputs a polynomial system was made for: per variable (x, y, dx, dy, lambda - lambda0),
@@ -86,25 +93,61 @@ struct InputDomain {
 /// axis, compile/fit.cpp). On a wide-angle lens the first-vertex
 /// position of the rays through the stop moves with the field far more than their pupil position,
 /// and a fisheye's image height goes with the angle, not its sine: in these variables the ray map
-/// is much closer to a polynomial (docs/fitting.md has the measurements). Both changes are
-/// rotationally symmetric and keep the parities of the mirror planes, so the symmetric form and
-/// the parity basis hold in them unchanged. Stored in the blob; every evaluator applies it first.
+/// is much closer to a polynomial (docs/fitting.md has the measurements).
+///
+/// A fit may also stretch the pupil position toward the rim of its domain (radius a): with
+/// q = |(x~, y~)|^2 / a^2 the position is scaled to the squared radius t a^2, t the root of
+///   q = (1 + b) t - b t^2   (t = 2 q / (1 + b + sqrt((1 + b)^2 - 4 b q))),
+/// so that t runs 1 / (1 - b) times as fast as q at the rim. Where the ray map has a branch point
+/// just past the rim of the pupil (a marginal ray grazing total internal reflection), a
+/// polynomial's error piles up at the rim; in t the branch point lies farther from the domain,
+/// in the sense that matters to polynomial approximation, and the same degree reaches it. Past
+/// q = (1 + b)^2 / (4 b), beyond the domain, t stays at its last value (the square root's argument
+/// is clamped at 0), so no ray gives a NaN.
+///
+/// All of these are rotationally symmetric and keep the parities of the mirror planes, so the
+/// symmetric form and the parity basis hold in them unchanged. Stored in the blob; every evaluator
+/// applies them first.
 struct InputVariables {
   bool pupil_angle = false;  ///< false: the ray itself
   double pupil_mm = 0;       ///< z, the plane of the positions after the first vertex
+  double rim_stretch = 0;    ///< b in [0, 1): 0, no stretch
+  double rim_mm = 0;         ///< a, the radius of the domain of (x~, y~) the stretch ends at
+  bool stretched() const { return rim_stretch > 0; }
+  /// The factor (x~, y~) is scaled by, of q = |(x~, y~)|^2 / a^2.
+  double stretch_factor(double q) const {
+    const double b1 = 1 + rim_stretch, d = std::max(b1 * b1 - 4 * rim_stretch * q, 0.0);
+    return std::sqrt(2 / (b1 + std::sqrt(d)));
+  }
+  /// Its inverse's, of t = |(x', y')|^2 / a^2, the stretched position's.
+  double unstretch_factor(double t) const { return std::sqrt(std::max(1 + rim_stretch - rim_stretch * t, 0.0)); }
+  /// The stretch alone, in place on (x~, y~).
+  void stretch(double v[2]) const {
+    if (!stretched()) return;
+    const double k = stretch_factor((v[0] * v[0] + v[1] * v[1]) / (rim_mm * rim_mm));
+    v[0] *= k;
+    v[1] *= k;
+  }
   /// (x, y, dx, dy) -> (x~, y~, dx~, dy~), in place; the ray must have dx^2 + dy^2 < 1.
   void apply(double v[4]) const {
-    if (!pupil_angle) return;
-    const double s2 = v[2] * v[2] + v[3] * v[3], s = std::sqrt(s2), dz = std::sqrt(1 - s2);
-    v[0] += pupil_mm * v[2] / dz;
-    v[1] += pupil_mm * v[3] / dz;
-    // asin(s)/s, by its series where the quotient loses digits.
-    const double g = s > 1e-4 ? std::asin(s) / s : 1 + s2 / 6;
-    v[2] *= g;
-    v[3] *= g;
+    if (pupil_angle) {
+      const double s2 = v[2] * v[2] + v[3] * v[3], s = std::sqrt(s2), dz = std::sqrt(1 - s2);
+      v[0] += pupil_mm * v[2] / dz;
+      v[1] += pupil_mm * v[3] / dz;
+      // asin(s)/s, by its series where the quotient loses digits.
+      const double g = s > 1e-4 ? std::asin(s) / s : 1 + s2 / 6;
+      v[2] *= g;
+      v[3] *= g;
+    }
+    stretch(v);
   }
   /// The inverse of apply: the fit's variables -> the ray (x, y, dx, dy); angles below pi/2.
   void to_ray(double v[4]) const {
+    if (stretched()) {
+      const double k = unstretch_factor((v[0] * v[0] + v[1] * v[1]) / (rim_mm * rim_mm));
+      v[0] *= k;
+      v[1] *= k;
+    }
     if (!pupil_angle) return;
     const double theta = std::hypot(v[2], v[3]);
     const double g = theta > 1e-4 ? std::sin(theta) / theta : 1 - theta * theta / 6;

@@ -248,6 +248,12 @@ PlanOperations count_operations(const EvalPlan& plan, const PlanArithmetic& arit
     ops.fma += 1 + 2;
     ops.sqrt_div += 2 + 1 + 2;
   }
+  if (plan.input.stretched()) {
+    // q = (x^2 + y^2) / a^2, k = sqrt(2 / (1 + b + sqrt(max((1 + b)^2 - 4 b q, 0)))); k x, k y.
+    ops.other += 1 + 1 + 1 + 2;
+    ops.fma += 1 + 1;
+    ops.sqrt_div += 3;
+  }
   // The invariants rho, mu, nu: a multiply and a multiply-add each.
   if (plan.symmetric) {
     ops.other += 3;

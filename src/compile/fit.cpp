@@ -581,6 +581,13 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
   bool rotational = true;
   for (const Surface& s : traced.surfaces) rotational = rotational && s.profile == Profile::rotational;
 
+  if (options.fit_rim_stretch != 0) {
+    if (!(options.fit_rim_stretch > 0 && options.fit_rim_stretch < 1))
+      throw Error("--fit-rim-stretch", fmt::format("must be in [0, 1), got {}", options.fit_rim_stretch));
+    if (out.reverse || options.fit_variables != FitVariables::pupil_angle)
+      throw Error("--fit-rim-stretch", "applies to a forward fit in the pupil and angle variables (not --reverse, "
+                                       "not --fit-variables ray)");
+  }
   const Field field = field_of(lens, out);
   // A forward system is fitted in the entrance-pupil and angle variables (InputVariables); a
   // reverse one starts on the sensor, where the rays' positions are the field, and keeps the ray.
@@ -596,11 +603,24 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
                          : std::isfinite(out.paraxial.y.entrance_pupil) ? out.paraxial.y.entrance_pupil
                                                                         : 0.0;
   }
-  const std::vector<TrainingRay> rays =
+  std::vector<TrainingRay> rays =
       training_rays(traced, field, out, traced_image_distance, options, wavelength_range(lens));
   std::vector<std::size_t> passing;
   for (std::size_t i = 0; i < rays.size(); ++i)
     if (rays[i].passes) passing.push_back(i);
+  if (options.fit_rim_stretch > 0) {
+    // The stretch ends at the rim of the domain below: the pupil positions of the rays that pass,
+    // 2 % wider than the widest drawn. The rays were drawn in the unstretched variables (the
+    // stretch moves none across the stop), so they change to the stretched ones here.
+    double rim = 0;
+    for (std::size_t r : passing) rim = std::max(rim, std::hypot(rays[r].in[0], rays[r].in[1]));
+    out.input.rim_mm = 1.02 * rim;
+    out.input.rim_stretch = options.fit_rim_stretch;
+    if (out.input.rim_mm > 0)
+      for (TrainingRay& r : rays) out.input.stretch(r.in.data());
+    else
+      out.input.rim_stretch = 0;
+  }
   const std::size_t unknowns =
       rotational ? 2 * invariant_exponents(D - 1, spectral).size() : parity_basis(D, N, 1, 0).size();
   if (passing.size() < kRaysPerUnknown * unknowns)

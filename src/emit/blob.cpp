@@ -119,6 +119,11 @@ void check_storable(const CompiledLens& lens, const std::string& where) {
                                        lens.domain.hi[v]));
   if (lens.input.pupil_angle && !std::isfinite(lens.input.pupil_mm))
     throw Error(where, fmt::format("the pupil distance {} is not finite", lens.input.pupil_mm));
+  if (lens.input.stretched() && !lens.input.pupil_angle)
+    throw Error(where, "the rim stretch needs the pupil and angle variables");
+  if (lens.input.stretched() && !(lens.input.rim_stretch < 1 && std::isfinite(lens.input.rim_mm) && lens.input.rim_mm > 0))
+    throw Error(where, fmt::format("the rim stretch {} at {} mm is not in (0, 1) at a positive radius",
+                                   lens.input.rim_stretch, lens.input.rim_mm));
   for (int i = 0; i < 4; ++i) check_poly(lens.main[i], lens, kMainNames[i], where);
   check_poly(lens.modulation, lens, "modulation", where);
   if (lens.apertures.size() > std::numeric_limits<std::uint32_t>::max())
@@ -163,6 +168,7 @@ std::string write_blob(const CompiledLens& lens) {
   w.u32((lens.reverse ? POLYOPT_BLOB_FLAG_REVERSE : 0u) | (lens.lambert ? POLYOPT_BLOB_FLAG_LAMBERT : 0u) |
         (lens.domain.fitted ? POLYOPT_BLOB_FLAG_FITTED : 0u) |
         (lens.input.pupil_angle ? POLYOPT_BLOB_FLAG_PUPIL_ANGLE : 0u) |
+        (lens.input.stretched() ? POLYOPT_BLOB_FLAG_RIM_STRETCH : 0u) |
         (lens.ghosts.empty() ? 0u : POLYOPT_BLOB_FLAG_GHOSTS));
   w.u32(static_cast<std::uint32_t>(lens.apertures.size()));
   w.f64(lens.wavelength_nm);
@@ -186,6 +192,10 @@ std::string write_blob(const CompiledLens& lens) {
     for (int v = 0; v < lens.num_vars; ++v) w.f64(lens.domain.hi[v]);
   }
   if (lens.input.pupil_angle) w.f64(lens.input.pupil_mm);
+  if (lens.input.stretched()) {
+    w.f64(lens.input.rim_mm);
+    w.f64(lens.input.rim_stretch);
+  }
   // Each ghost as a whole blob of its own, so that one reader validates both.
   if (!lens.ghosts.empty()) {
     w.u32(static_cast<std::uint32_t>(lens.ghosts.size()));
@@ -241,6 +251,8 @@ CompiledLens from_blob(const polyopt_blob& blob) {
     }
   lens.input.pupil_angle = blob.pupil_angle != 0;
   lens.input.pupil_mm = blob.pupil_mm;
+  lens.input.rim_mm = blob.rim_mm;
+  lens.input.rim_stretch = blob.rim_stretch;
   lens.symmetric = find_symmetric_form(lens);  // not stored: recovered once on loading
   for (std::uint32_t g = 0; g < blob.num_ghosts; ++g) {
     const polyopt_blob_ghost& in = blob.ghosts[g];

@@ -9,7 +9,7 @@
 namespace polyopt {
 
 /// The format version write_blob writes and read_blob reads.
-constexpr int kBlobFormatVersion = 5;
+constexpr int kBlobFormatVersion = 6;
 
 /// Throws Error(where, ...) unless `lens` can be stored: 4 or 5 variables, degree 1..15, every
 /// polynomial with the lens's variable count, a whole number of exponent rows, finite

@@ -362,7 +362,21 @@ void Generator::trace_function(bool lanes) {
                      src.literal(1.0)));
     line(fmt::format("  const {} g = s > {} ? asin(s) / s : {} + s2 * {};", real, src.literal(1e-4), src.literal(1.0),
                      src.literal(1.0 / 6.0)));
-    line(fmt::format("  const {} x = ray_x + to_pupil * ray_dx, y = ray_y + to_pupil * ray_dy;", real));
+    const InputVariables& in = plan.input;
+    if (!in.stretched()) {
+      line(fmt::format("  const {} x = ray_x + to_pupil * ray_dx, y = ray_y + to_pupil * ray_dy;", real));
+    } else {
+      const double b = in.rim_stretch, b1 = 1 + b;
+      line(fmt::format("  const {} pupil_x = ray_x + to_pupil * ray_dx, pupil_y = ray_y + to_pupil * ray_dy;", real));
+      line(fmt::format("  // The pupil position stretched toward the rim of the domain ({} mm) by {} (InputVariables):",
+                       number_literal(in.rim_mm), number_literal(b)));
+      line("  // to the squared radius t a^2, q = (1 + b) t - b t^2, q its own over a^2.");
+      line(fmt::format("  const {} rim_q = (pupil_x * pupil_x + pupil_y * pupil_y) * {};", real,
+                       src.literal(1 / (in.rim_mm * in.rim_mm))));
+      line(fmt::format("  const {} rim_k = sqrt({} / ({} + sqrt(fmax({} - {} * rim_q, {}))));", real, src.literal(2.0),
+                       src.literal(b1), src.literal(b1 * b1), src.literal(4 * b), src.literal(0.0)));
+      line(fmt::format("  const {} x = rim_k * pupil_x, y = rim_k * pupil_y;", real));
+    }
     line(fmt::format("  const {} dx = g * ray_dx, dy = g * ray_dy;", real));
   }
 

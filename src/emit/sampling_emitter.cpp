@@ -153,6 +153,21 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
     out += s;
     out += '\n';
   };
+  // The fit's pupil position (in[0], in[1], stretched toward its rim where the fit is) back to
+  // the ray's on the first-vertex plane, ray_in[2], ray_in[3] and to_pupil already the ray's.
+  auto pupil_to_ray = [&](const std::string& T, const std::string& indent) {
+    const InputVariables& v = lens.input;
+    std::string k;
+    if (v.stretched()) {
+      line(fmt::format("{}// Unstretched first (InputVariables): t = |(x, y)|^2 / a^2, a = {} mm, b = {}.", indent,
+                       v.rim_mm, v.rim_stretch));
+      line(fmt::format("{}const {} rim_k = sqrt(fmax({} - {} * (in[0] * in[0] + in[1] * in[1]), {}));", indent, T,
+                       L(1 + v.rim_stretch), L(v.rim_stretch / (v.rim_mm * v.rim_mm)), L(0.0)));
+      k = "rim_k * ";
+    }
+    line(fmt::format("{}ray_in[0] = {}in[0] - to_pupil * ray_in[2];", indent, k));
+    line(fmt::format("{}ray_in[1] = {}in[1] - to_pupil * ray_in[3];", indent, k));
+  };
   line("");
   line("// ---- Aperture sampling (polyopt docs/sampling.md) ----");
   line(
@@ -484,8 +499,7 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
     line(fmt::format("    const {} to_pupil = {} / cos(theta);", R, L(lens.input.pupil_mm)));
     line("    ray_in[2] = g * in[2];");
     line("    ray_in[3] = g * in[3];");
-    line("    ray_in[0] = in[0] - to_pupil * ray_in[2];");
-    line("    ray_in[1] = in[1] - to_pupil * ray_in[3];");
+    pupil_to_ray(R, "    ");
     line("  }");
   }
   line(fmt::format("  if (!{}_trace(ray_in, traced, &t)) return 2;", p));
@@ -707,8 +721,7 @@ std::string emit_sampling(const CompiledLens& lens, const Spelling& spelling, co
       line(fmt::format("    const {} to_pupil = {} / cos(theta);", V, L(lens.input.pupil_mm)));
       line("    ray_in[2] = g * in[2];");
       line("    ray_in[3] = g * in[3];");
-      line("    ray_in[0] = in[0] - to_pupil * ray_in[2];");
-      line("    ray_in[1] = in[1] - to_pupil * ray_in[3];");
+      pupil_to_ray(V, "    ");
       line("  }");
     }
     line(fmt::format("  const {} pass = {}_trace_lanes(ray_in, traced, &t);", V, p));
