@@ -12,6 +12,8 @@ interleaved layout) and the exact tracer kernel, all in float.
 """
 import json, os, subprocess, sys
 
+from regression_options import compile_flags
+
 args = sys.argv[1:]
 binary = args.pop(0) if args and not args[0].startswith("--") else "build/polyopt"
 only = {a for a in args if a.endswith(".json")}
@@ -45,12 +47,7 @@ for name, entry in config["lenses"].items():
         if best is None or j["field_0_80"]["rms_position_error_um"] < best[1]["field_0_80"]["rms_position_error_um"]:
             best = (d, j)
     degree = entry["fit"]["degree"]
-    # The compile options the regression sets for this fit besides its degree.
-    options = ["--prune-apertures"] if entry["fit"].get("prune_apertures") else []
-    if entry["fit"].get("aperture_degree"):
-        options += ["--aperture-degree", str(entry["fit"]["aperture_degree"])]
-    if "fit_pupil_mm" in entry["fit"]:
-        options += ["--fit-pupil-mm", str(entry["fit"]["fit_pupil_mm"])]
+    options = compile_flags(entry["fit"])
     fit = run("validate", path, "--fit", "--degree", str(degree), *options, "--json", *extra)
     bench = run("bench", path, "--fit", "--degree", str(degree), *options, "--rays", "1000000", "--repeat", "3",
                 "--json")

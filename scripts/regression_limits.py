@@ -15,6 +15,8 @@ import os
 import subprocess
 import sys
 
+from regression_options import compile_flags
+
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 argv = sys.argv[1:]
 only_kind = None
@@ -41,19 +43,9 @@ def limit(value):
     return float(f"{math.ceil(v / scale) * scale:.3g}")
 
 
-def options(run):
-    """The compile options a run sets besides its degree."""
-    flags = ["--prune-apertures"] if run.get("prune_apertures") else []
-    if run.get("aperture_degree"):
-        flags += ["--aperture-degree", str(run["aperture_degree"])]
-    if "fit_pupil_mm" in run:
-        flags += ["--fit-pupil-mm", str(run["fit_pupil_mm"])]
-    return flags
-
-
 def measure(name, kind, run):
     out = subprocess.run([binary, "validate", os.path.join(root, "lenses", name), *FLAGS[kind], "--degree",
-                          str(run["degree"]), *options(run), "--rays", str(config["rays"]), "--json"],
+                          str(run["degree"]), *compile_flags(run), "--rays", str(config["rays"]), "--json"],
                          check=True, capture_output=True, text=True).stdout
     j = json.loads(out)
     run["rays"] = j["rays"]

@@ -456,6 +456,64 @@ TEST_CASE("fit: the pupil and angle variables invert, and fit a retrofocus wide 
   CHECK(pupil_um * 2 < ray_um);
 }
 
+TEST_CASE("fit: the rim stretch inverts, fixes the rim, and is a fit's option to refuse when out of range", "[fit]") {
+  InputVariables input;
+  input.pupil_angle = true;
+  input.pupil_mm = 4;
+  input.rim_stretch = 0.4;
+  input.rim_mm = 12;
+  std::mt19937_64 rng(9);
+  // Rays whose pupil positions lie within the rim (below 10 mm from the axis).
+  std::uniform_real_distribution<double> pos(-5, 5), dir(-0.4, 0.4);
+  double last_radius = -1;
+  for (int i = 0; i < 200; ++i) {
+    const double ray[4] = {pos(rng), pos(rng), dir(rng), dir(rng)};
+    double v[4] = {ray[0], ray[1], ray[2], ray[3]};
+    input.apply(v);
+    input.to_ray(v);
+    for (int k = 0; k < 4; ++k) CHECK(v[k] == Approx(ray[k]).epsilon(1e-12).margin(1e-12));
+  }
+  // On (x~, y~): the squared radius q a^2 goes to t a^2 with q = (1 + b) t - b t^2, so the rim
+  // stays where it is, the centre is scaled by 1 / sqrt(1 + b), and the radius only grows.
+  for (double r = 0; r <= 12; r += 0.25) {
+    double v[2] = {0.6 * r, -0.8 * r};
+    input.stretch(v);
+    const double t = (v[0] * v[0] + v[1] * v[1]) / 144, q = r * r / 144;
+    CHECK((1.4 * t - 0.4 * t * t) == Approx(q).margin(1e-14));
+    CHECK(std::hypot(v[0], v[1]) > last_radius);
+    last_radius = std::hypot(v[0], v[1]);
+  }
+  CHECK(last_radius == Approx(12).epsilon(1e-14));
+  CHECK(input.stretch_factor(0) == Approx(1 / std::sqrt(1.4)).epsilon(1e-15));
+  // Past the domain it stays finite.
+  CHECK(std::isfinite(input.stretch_factor(50)));
+
+  // A fit with it: the stretch ends at the rim of the domain of the rays that pass, and the
+  // blob keeps it; out of range, or where the variables are not the pupil's, it is an error.
+  const Lens lens = lens_file("double_gauss_50mm.json");
+  CompileOptions o;
+  o.train_rays = 3000;
+  o.fit_rim_stretch = 0.4;
+  const CompiledLens c = compile(lens, 5, true, o);
+  REQUIRE(c.input.stretched());
+  CHECK(c.input.rim_stretch == 0.4);
+  CHECK(c.input.rim_mm > 0);
+  CHECK(c.domain.hi[0] <= c.input.rim_mm * (1 + 1e-12));
+  CHECK(c.domain.hi[0] > 0.9 * c.input.rim_mm);
+  const CompiledLens back = read_blob(write_blob(c), "c.poly");
+  CHECK(back.input.rim_stretch == c.input.rim_stretch);
+  CHECK(back.input.rim_mm == c.input.rim_mm);
+  for (double b : {1.0, -0.1, std::nan("")}) {
+    CompileOptions bad = o;
+    bad.fit_rim_stretch = b;
+    INFO("stretch " << b);
+    CHECK_THROWS_WITH(compile(lens, 5, true, bad), Catch::Contains("--fit-rim-stretch") && Catch::Contains("[0, 1)"));
+  }
+  CompileOptions reverse = o;
+  reverse.reverse = true;
+  CHECK_THROWS_WITH(compile(lens, 5, true, reverse), Catch::Contains("--fit-rim-stretch") && Catch::Contains("reverse"));
+}
+
 TEST_CASE("fit: the positions are taken on the plane the real chief rays cross nearest the axis", "[fit]") {
   for (const char* name : {"fisheye.json", "retrofocus_35mm.json"}) {
     INFO(name);

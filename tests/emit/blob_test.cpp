@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <random>
 #include <regex>
+#include <tuple>
 #include <string>
 #include <vector>
 
@@ -113,6 +114,8 @@ void require_equal(const CompiledLens& a, const CompiledLens& b) {
   CHECK(a.output_dir == b.output_dir);
   CHECK(a.input.pupil_angle == b.input.pupil_angle);
   CHECK(a.input.pupil_mm == b.input.pupil_mm);
+  CHECK(a.input.rim_stretch == b.input.rim_stretch);
+  CHECK(a.input.rim_mm == b.input.rim_mm);
   for (int i = 0; i < 4; ++i) CHECK(a.main[i] == b.main[i]);
   CHECK(a.modulation == b.modulation);
   REQUIRE(a.apertures.size() == b.apertures.size());
@@ -170,7 +173,7 @@ bool is_frame_message(const std::string& m) {
       "lens\\.poly: (not a polyopt blob \\(bad magic\\)"
       "|truncated: expected (at least )?[0-9]+ bytes, got [0-9]+"
       "|trailing data: expected [0-9]+ bytes, got [0-9]+"
-      "|blob format version [0-9]+ is not supported \\(this polyopt reads versions 3 to 5\\)"
+      "|blob format version [0-9]+ is not supported \\(this polyopt reads versions 3 to 6\\)"
       "|unsupported byte order \\(mark 0x[0-9a-f]{8}; this polyopt reads little-endian blobs\\)"
       "|length [0-9]+ is below the smallest blob \\(76 bytes\\)"
       "|checksum mismatch \\(the file is damaged\\))");
@@ -235,6 +238,12 @@ int reference_trace(const CompiledLens& lens, const double in[5], double out[4],
     x[1] = in[1] + lens.input.pupil_mm * in[3] / dz;
     x[2] = g * in[2];
     x[3] = g * in[3];
+    if (lens.input.stretched()) {  // (x~, y~) to the squared radius t a^2, q = (1 + b) t - b t^2
+      const double a = lens.input.rim_mm, b = lens.input.rim_stretch, q = (x[0] * x[0] + x[1] * x[1]) / (a * a);
+      const double k = std::sqrt(2 / ((1 + b) + std::sqrt(std::max((1 + b) * (1 + b) - 4 * b * q, 0.0))));
+      x[0] *= k;
+      x[1] *= k;
+    }
   }
   for (const Aperture& ap : lens.apertures) {
     if (!pass) break;
@@ -272,7 +281,7 @@ TEST_CASE("blob: the header layout of docs/blob-format.md", "[blob]") {
   const CompiledLens lens = sample_lens(5);
   const std::string b = write_blob(lens);
   CHECK(b.compare(0, 8, std::string("POLYOPT\0", 8)) == 0);
-  CHECK(get_u32(b, 8) == 5);
+  CHECK(get_u32(b, 8) == 6);
   CHECK(b.compare(12, 4, "\x04\x03\x02\x01") == 0);
   CHECK(get_u32(b, 16) == b.size());
   CHECK(get_u32(b, 20) == 0);
@@ -319,10 +328,10 @@ TEST_CASE("blob: the frame errors have the documented texts", "[blob]") {
 
   b = good;
   put_u32(b, 8, 7);
-  CHECK(error_of(b) == "lens.poly: blob format version 7 is not supported (this polyopt reads versions 3 to 5)");
+  CHECK(error_of(b) == "lens.poly: blob format version 7 is not supported (this polyopt reads versions 3 to 6)");
   b = good;
   put_u32(b, 8, 2);
-  CHECK(error_of(b) == "lens.poly: blob format version 2 is not supported (this polyopt reads versions 3 to 5)");
+  CHECK(error_of(b) == "lens.poly: blob format version 2 is not supported (this polyopt reads versions 3 to 6)");
   b = good;
   put_u32(b, 12, 0x04030201);  // a big-endian writer
   CHECK(error_of(b) == "lens.poly: unsupported byte order (mark 0x04030201; this polyopt reads little-endian blobs)");
@@ -384,8 +393,11 @@ TEST_CASE("blob: content errors name the field and the value", "[blob]") {
   // A pupil-and-angle flag promises a distance the blob does not have.
   CHECK(patched([](std::string& b) { put_u32(b, 32, 8); }) ==
         "lens.poly: the content ends inside the pupil distance (at byte 221)");
-  CHECK(patched([](std::string& b) { put_u32(b, 32, 32); }) ==
-        "lens.poly: unknown flags 0x20 (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8, ghosts 0x10)");
+  CHECK(patched([](std::string& b) { put_u32(b, 32, 64); }) ==
+        "lens.poly: unknown flags 0x40 (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8, ghosts 0x10, rim "
+        "stretch 0x20)");
+  CHECK(patched([](std::string& b) { put_u32(b, 32, 8 | 32); }) ==
+        "lens.poly: the content ends inside the pupil distance (at byte 221)");
   // A ghost flag promises a ghost section the blob does not have.
   CHECK(patched([](std::string& b) { put_u32(b, 32, 16); }) ==
         "lens.poly: the content ends inside the ghost count (at byte " + std::to_string(good.size() - 8) + ")");
@@ -509,26 +521,32 @@ TEST_CASE("blob: save_blob and load_blob go through a file", "[blob]") {
 }
 
 TEST_CASE("blob: the C header reads the blob and evaluates rays as SparsePoly does", "[blob]") {
-  for (int variant = 0; variant < 4; ++variant) {
+  for (int variant = 0; variant < 6; ++variant) {
     const int nv = 4 + variant % 2;
-    const bool pupil_angle = variant >= 2;
-    INFO("num_vars " << nv << (pupil_angle ? ", pupil and angle variables" : ""));
+    const bool pupil_angle = variant >= 2, stretched = variant >= 4;
+    INFO("num_vars " << nv << (pupil_angle ? ", pupil and angle variables" : "") << (stretched ? ", stretched" : ""));
     CompiledLens lens = sample_lens(nv);
     lens.input.pupil_angle = pupil_angle;
     lens.input.pupil_mm = pupil_angle ? 7.5 : 0;
+    lens.input.rim_stretch = stretched ? 0.4 : 0;
+    lens.input.rim_mm = stretched ? 5.0 : 0;
     const std::string bytes = write_blob(lens);
     require_equal(read_blob(bytes, "lens.poly"), lens);
-    // The flag, and the distance after everything else.
+    // The flags, and the distance (and the rim radius and stretch) after everything else.
     CHECK((get_u32(bytes, 32) & POLYOPT_BLOB_FLAG_PUPIL_ANGLE) == (pupil_angle ? POLYOPT_BLOB_FLAG_PUPIL_ANGLE : 0u));
+    CHECK((get_u32(bytes, 32) & POLYOPT_BLOB_FLAG_RIM_STRETCH) == (stretched ? POLYOPT_BLOB_FLAG_RIM_STRETCH : 0u));
+    CHECK(bytes.size() == write_blob(sample_lens(nv)).size() + (pupil_angle ? 8 : 0) + (stretched ? 16 : 0));
     polyopt_blob blob;
     char message[POLYOPT_BLOB_MESSAGE_SIZE];
     REQUIRE(polyopt_blob_read(bytes.data(), bytes.size(), &blob, message, sizeof message) == POLYOPT_BLOB_OK);
     CHECK(std::string(blob.name) == lens.name);
-    CHECK(blob.version == 5);
+    CHECK(blob.version == 6);
     CHECK(blob.num_ghosts == 0);
     CHECK(blob.ghosts == nullptr);
     CHECK(blob.pupil_angle == (pupil_angle ? 1 : 0));
     if (pupil_angle) CHECK(blob.pupil_mm == 7.5);
+    CHECK(blob.rim_stretch == (stretched ? 0.4 : 0.0));
+    CHECK(blob.rim_mm == (stretched ? 5.0 : 0.0));
     CHECK(blob.num_vars == nv);
     CHECK(blob.degree == lens.degree);
     CHECK(blob.lambda0_nm == lens.wavelength_nm);
@@ -788,7 +806,7 @@ TEST_CASE("blob: the ghosts round-trip, and the C reader evaluates each ghost's 
     INFO("num_vars " << nv);
     const CompiledLens lens = lens_with_ghosts(nv);
     const std::string bytes = write_blob(lens);
-    CHECK(get_u32(bytes, 8) == 5);
+    CHECK(get_u32(bytes, 8) == 6);
     CHECK((get_u32(bytes, 32) & POLYOPT_BLOB_FLAG_GHOSTS) == POLYOPT_BLOB_FLAG_GHOSTS);
     // Each ghost is framed (j, i, intensity, length: 24 bytes) around a whole blob of its own.
     CHECK(bytes.size() == write_blob(sample_lens(nv)).size() + 4 + 2 * 24 + write_blob(lens.ghosts[0].system).size() +
@@ -837,11 +855,44 @@ TEST_CASE("blob: the ghosts round-trip, and the C reader evaluates each ghost's 
 
 TEST_CASE("blob: version 4, the format before ghosts, is still read; it cannot hold ghosts", "[blob]") {
   const CompiledLens lens = sample_lens(5);
-  CHECK(get_u32(write_blob(lens), 8) == 5);
+  CHECK(get_u32(write_blob(lens), 8) == 6);
   require_reads_as(as_version(lens, 4), 4, lens);
   // In version 4 the ghost flag is unknown.
   CHECK(error_of(as_version(lens_with_ghosts(5), 4)) ==
         "lens.poly: unknown flags 0x13 (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8)");
+}
+
+TEST_CASE("blob: version 5, the format before the rim stretch, is still read; bad stretches are refused",
+          "[blob]") {
+  CompiledLens lens = sample_lens(4);
+  lens.input.pupil_angle = true;
+  lens.input.pupil_mm = 7.5;
+  require_reads_as(as_version(lens, 5), 5, lens);
+  CompiledLens stretched = lens;
+  stretched.input.rim_stretch = 0.4;
+  stretched.input.rim_mm = 5;
+  // In version 5 the rim stretch's flag is unknown.
+  CHECK(error_of(as_version(stretched, 5)) ==
+        "lens.poly: unknown flags 0x2a (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8, ghosts 0x10)");
+  // A stretch of 1 or more, or at no radius, or without the pupil variables, is not stored.
+  for (auto [b, a, pupil] : {std::tuple{1.0, 5.0, true}, {0.4, 0.0, true}, {0.4, NAN, true}, {0.4, 5.0, false}}) {
+    CompiledLens bad = stretched;
+    bad.input.rim_stretch = b;
+    bad.input.rim_mm = a;
+    bad.input.pupil_angle = pupil;
+    INFO("stretch " << b << " at " << a << " mm, pupil variables " << pupil);
+    CHECK_THROWS_AS(write_blob(bad), Error);
+  }
+  // The reader refuses them too: the stretch is the blob's last 8 bytes before the checksum.
+  std::string bytes = write_blob(stretched);
+  put_f64(bytes, bytes.size() - 16, 1.5);
+  CHECK(error_of(reseal(bytes)) == "lens.poly: the rim stretch 1.5 is not between 0 and 1");
+  bytes = write_blob(stretched);
+  put_f64(bytes, bytes.size() - 24, -2);
+  CHECK(error_of(reseal(bytes)) == "lens.poly: the rim radius -2 mm is not positive and finite");
+  bytes = write_blob(stretched);
+  put_u32(bytes, 32, get_u32(bytes, 32) & ~POLYOPT_BLOB_FLAG_PUPIL_ANGLE);
+  CHECK(error_of(reseal(bytes)) == "lens.poly: flags 0x22: the rim stretch (0x20) needs the pupil and angle variables (0x8)");
 }
 
 TEST_CASE("blob: ghosts that cannot be stored are refused on writing, damaged ones on reading", "[blob]") {

@@ -74,11 +74,17 @@ TEST_CASE("sampling emitter: the kernel agrees with ApertureSampler on PoCL", "[
   OpenCLContext context;
   INFO("device: " << context.info().to_string());
   const Lens lens = lens_file("double_gauss_50mm.json");
-  for (bool reverse : {false, true}) {
+  // Taylor forward and reverse, and a forward fit with its pupil variable stretched toward the
+  // rim (the solver's ray back from the fit's variables unstretches it).
+  for (auto [reverse, stretched] : {std::pair{false, false}, {true, false}, {false, true}}) {
     CompileOptions o;
     o.degree = 5;
     o.reverse = reverse;
+    o.fit = stretched;
+    o.fit_rim_stretch = stretched ? 0.4 : 0;
+    o.train_rays = 6000;
     const CompiledLens c = compile_lens(lens, o);
+    REQUIRE(c.input.stretched() == stretched);
     const ApertureSampler cpu(c);
     // Points over the field (to 90 % of the half-diagonal) and the stop disc.
     std::vector<double> points;
@@ -102,7 +108,7 @@ TEST_CASE("sampling emitter: the kernel agrees with ApertureSampler on PoCL", "[
       CHECK((source.find("_sample_pair(") != std::string::npos) == symmetric);
       Kernel kernel = context.kernel(source, "-Werror", sanitize_identifier(c.name) + "_sample_rays");
       for (double scale : {1.0, 0.5}) {
-        INFO("reverse " << reverse << ", double " << dp << ", symmetric form " << symmetric << ", stop scale "
+        INFO("reverse " << reverse << ", stretched fit " << stretched << ", double " << dp << ", symmetric form " << symmetric << ", stop scale "
                         << scale);
         const std::vector<double> result = run_sample_kernel(context, kernel, points, n, scale, dp);
         int agree = 0, valid = 0;
@@ -160,16 +166,21 @@ __kernel void lanes_sample(__global const LENS_REAL* points, __global LENS_REAL*
     const char* lens;
     bool fit, spectral;
     int degree;
+    double rim_stretch;
   };
-  for (const Case& k : {Case{"double_gauss_50mm.json", false, false, 5}, Case{"double_gauss_50mm.json", false, true, 5},
-                        Case{"wide_angle_28mm.json", true, false, 7}, Case{"anamorphic.json", false, false, 5}}) {
+  for (const Case& k :
+       {Case{"double_gauss_50mm.json", false, false, 5, 0}, Case{"double_gauss_50mm.json", false, true, 5, 0},
+        Case{"wide_angle_28mm.json", true, false, 7, 0}, Case{"wide_angle_28mm.json", true, false, 7, 0.4},
+        Case{"anamorphic.json", false, false, 5, 0}}) {
     const Lens lens = lens_file(k.lens);
     CompileOptions o;
     o.degree = k.degree;
     o.fit = k.fit;
     o.spectral = k.spectral;
+    o.fit_rim_stretch = k.rim_stretch;
     const CompiledLens c = compile_lens(lens, o);
     REQUIRE(c.input.pupil_angle == k.fit);
+    REQUIRE(c.input.stretched() == (k.rim_stretch > 0));
     // Points over the sensor (to its corners and a little past them) and the stop disc, a few
     // outside it; and one more where that is a multiple of 16, so that the last group is partial.
     std::vector<double> points;
