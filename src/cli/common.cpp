@@ -1,5 +1,7 @@
 #include "cli/common.h"
 
+#include <cmath>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 
@@ -33,8 +35,8 @@ void CompileFlags::add(CLI::App* app, bool all) {
                   "With --fit: the plane of the pupil variable, mm after the first vertex (default: where the real "
                   "chief rays cross nearest the axis)");
   app->add_option("--fit-rim-stretch", fit_rim_stretch,
-                  "With --fit: stretch the pupil variable toward the rim of its domain, 0 to below 1 (default 0: "
-                  "none; docs/fitting.md)");
+                  "With --fit: stretch the pupil variable toward the rim of its domain by B, 0 (none) to below 1, or "
+                  "'auto' (default: none or 0.4, whichever fits the training rays better; docs/fitting.md)");
   if (!all) return;
   app->add_flag("--spectral", spectral, "Wavelength as fifth variable (expanded in lambda - lambda0)");
   app->add_flag("--reverse", reverse, "Image -> object (rays start on the sensor)");
@@ -46,6 +48,25 @@ void CompileFlags::add(CLI::App* app, bool all) {
   app->add_option("--aperture-degree", aperture_degree, "Degree of the aperture polynomials (default: --degree)");
   app->add_option("--prune-um", prune_um, "Drop terms contributing less than this (um) over the standard rays");
 }
+
+namespace {
+
+/// --fit-rim-stretch: 'auto' (NaN) or a number; the fit checks the number's range.
+double parse_rim_stretch(const std::string& text) {
+  if (text == "auto") return NAN;
+  std::size_t used = 0;
+  double b = NAN;
+  try {
+    b = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || std::isnan(b))
+    throw Error("--fit-rim-stretch", fmt::format("expected a number in [0, 1) or 'auto', got '{}'", text));
+  return b;
+}
+
+}  // namespace
 
 CompileOptions CompileFlags::options() const {
   CompileOptions o;
@@ -64,7 +85,7 @@ CompileOptions CompileFlags::options() const {
   o.seed = seed;
   o.fit_variables = fit_variables == "ray" ? FitVariables::ray : FitVariables::pupil_angle;
   o.fit_pupil_mm = fit_pupil_mm;
-  o.fit_rim_stretch = fit_rim_stretch;
+  o.fit_rim_stretch = parse_rim_stretch(fit_rim_stretch);
   return o;
 }
 

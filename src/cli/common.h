@@ -40,7 +40,7 @@ struct CompileFlags {
   std::uint64_t seed = 1;
   std::string fit_variables = "pupil-angle";
   double fit_pupil_mm = NAN;
-  double fit_rim_stretch = 0;
+  std::string fit_rim_stretch = "auto";
   /// Declares the options; `all` = false leaves out those that change what is compiled beyond
   /// degree, wavelength and fitting (for eval, which takes them from its input).
   void add(CLI::App* app, bool all = true);

@@ -143,6 +143,7 @@ struct CompileCommand final : Command {
         j["train_rays"] = c.fit.train_rays;
         j["traced_rays"] = c.fit.traced_rays;
         j["symmetric_form"] = c.fit.symmetric;
+        j["rim_stretch"] = c.input.rim_stretch;  // 0: none
         json lo = json::array(), hi = json::array();
         for (int v = 0; v < c.num_vars; ++v) {
           lo.push_back(c.domain.lo[v]);
@@ -178,8 +179,9 @@ struct CompileCommand final : Command {
     if (std::abs(p.x.efl - p.y.efl) > 1e-9 * std::abs(p.y.efl))
       fmt::print("  x section: EFL {:.4f} mm, BFL {:.4f} mm\n", p.x.efl, p.x.bfl);
     if (c.domain.fitted)
-      fmt::print("  fit: {} training rays that pass ({} traced){}, training RMS {:.3g} um, in {:.0f} ms\n",
+      fmt::print("  fit: {} training rays that pass ({} traced){}{}, training RMS {:.3g} um, in {:.0f} ms\n",
                  c.fit.train_rays, c.fit.traced_rays, c.fit.symmetric ? ", in the symmetric form" : "",
+                 c.input.stretched() ? fmt::format(", pupil stretched toward its rim by {}", c.input.rim_stretch) : "",
                  c.fit.train_rms_um, 1000 * c.fit.seconds);
     fmt::print(
         "  accuracy vs exact tracer ({} rays, {} pass both): RMS {:.3g} um, p99 {:.3g} um, max {:.3g} um "

@@ -249,6 +249,11 @@ std::vector<TrainingRay> training_rays(const Lens& traced, const Field& field, c
 /// Rays per unknown a fit needs at the least: enough to determine its basis several times over.
 constexpr std::size_t kRaysPerUnknown = 3;
 
+/// The rim stretch a forward fit tries beside none, unless --fit-rim-stretch says (InputVariables):
+/// on the fast lenses of the corpus 0.4 leaves the least error, 0.3 and 0.5 nearly as little
+/// (docs/fitting.md, The rim stretch).
+constexpr double kAutoRimStretch = 0.4;
+
 /// The rays and the degree an aperture test is fitted with, unless --aperture-degree says.
 constexpr std::size_t kApertureRays = 8000;
 constexpr int kApertureDegree = 7;
@@ -545,89 +550,14 @@ std::vector<SparsePoly> fit_general(const std::vector<TrainingRay>& rays, const 
   return out;
 }
 
-}  // namespace
-
-SparsePoly fit_parity_polynomial(const std::vector<std::array<double, 5>>& inputs, const std::vector<double>& values,
-                                 int degree, int num_vars, int px, int py, int max_terms) {
-  const auto rays = as_rays(inputs);
-  const Scales s = scales_of(rays);
-  Eigen::MatrixXd t(static_cast<Eigen::Index>(values.size()), 1);
-  for (std::size_t i = 0; i < values.size(); ++i) t(static_cast<Eigen::Index>(i), 0) = values[i];
-  return fit_general(rays, all_rows(rays.size()), t, degree, num_vars, px, py, s, max_terms)[0];
-}
-
-RadialPair fit_radial_pair(const std::vector<std::array<double, 5>>& inputs,
-                           const std::vector<std::array<double, 2>>& values, int degree, bool spectral, int max_terms) {
-  const auto rays = as_rays(inputs);
-  const Scales s = scales_of(rays);
-  return fit_pairs(rays, all_rows(rays.size()), values, 1, degree, spectral, s, max_terms)[0];
-}
-
-void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, double traced_image_distance,
-              const CompileOptions& options, CompiledLens& out) {
-  const auto start = std::chrono::steady_clock::now();
-  if (options.train_rays < 1 || options.train_rays > 10'000'000)
-    throw Error("--train-rays", fmt::format("must be between 1 and 10000000, got {}", options.train_rays));
-  if (options.max_terms < 0) throw Error("--max-terms", fmt::format("must be >= 0, got {}", options.max_terms));
-  if (!std::isnan(options.fit_pupil_mm)) {
-    if (!(std::abs(options.fit_pupil_mm) <= 1e4))
-      throw Error("--fit-pupil-mm", fmt::format("must be a distance within +-10000 mm, got {}", options.fit_pupil_mm));
-    if (out.reverse || options.fit_variables != FitVariables::pupil_angle)
-      throw Error("--fit-pupil-mm", "applies to a forward fit in the pupil and angle variables (not --reverse, not "
-                                    "--fit-variables ray)");
-  }
+/// Fits every polynomial of `out` (the main system, the transmittance, the aperture tests) and
+/// its domain to `rays` in out.input's variables (the rays' `in`), and returns the sum of the
+/// squared image-position residuals over the rays that pass (`passing`).
+double solve_fit(const std::vector<TrainingRay>& rays, const std::vector<std::size_t>& passing, const Lens& lens,
+                 const Lens& traced, std::size_t first_aperture, const CompileOptions& options, bool rotational,
+                 CompiledLens& out) {
   const int D = out.degree, N = out.num_vars;
   const bool spectral = N == 5;
-  bool rotational = true;
-  for (const Surface& s : traced.surfaces) rotational = rotational && s.profile == Profile::rotational;
-
-  if (options.fit_rim_stretch != 0) {
-    if (!(options.fit_rim_stretch > 0 && options.fit_rim_stretch < 1))
-      throw Error("--fit-rim-stretch", fmt::format("must be in [0, 1), got {}", options.fit_rim_stretch));
-    if (out.reverse || options.fit_variables != FitVariables::pupil_angle)
-      throw Error("--fit-rim-stretch", "applies to a forward fit in the pupil and angle variables (not --reverse, "
-                                       "not --fit-variables ray)");
-  }
-  const Field field = field_of(lens, out);
-  // A forward system is fitted in the entrance-pupil and angle variables (InputVariables); a
-  // reverse one starts on the sensor, where the rays' positions are the field, and keeps the ray.
-  out.input = InputVariables{};
-  if (!out.reverse && options.fit_variables == FitVariables::pupil_angle) {
-    out.input.pupil_angle = true;
-    // The real entrance pupil rather than the paraxial one: a fisheye's moves forward by a third
-    // of its focal length over the field, and on the paraxial plane its outer field's rays cross
-    // so far out that the pupil of the axis is a speck of the scaled range (the 8 mm fisheye's
-    // fit of degree 11 goes from 5.1 to 0.7 um over 0-80 % of the field).
-    out.input.pupil_mm = std::isfinite(options.fit_pupil_mm)         ? options.fit_pupil_mm
-                         : std::isfinite(field.chief_pupil)               ? field.chief_pupil
-                         : std::isfinite(out.paraxial.y.entrance_pupil) ? out.paraxial.y.entrance_pupil
-                                                                        : 0.0;
-  }
-  std::vector<TrainingRay> rays =
-      training_rays(traced, field, out, traced_image_distance, options, wavelength_range(lens));
-  std::vector<std::size_t> passing;
-  for (std::size_t i = 0; i < rays.size(); ++i)
-    if (rays[i].passes) passing.push_back(i);
-  if (options.fit_rim_stretch > 0) {
-    // The stretch ends at the rim of the domain below: the pupil positions of the rays that pass,
-    // 2 % wider than the widest drawn. The rays were drawn in the unstretched variables (the
-    // stretch moves none across the stop), so they change to the stretched ones here.
-    double rim = 0;
-    for (std::size_t r : passing) rim = std::max(rim, std::hypot(rays[r].in[0], rays[r].in[1]));
-    out.input.rim_mm = 1.02 * rim;
-    out.input.rim_stretch = options.fit_rim_stretch;
-    if (out.input.rim_mm > 0)
-      for (TrainingRay& r : rays) out.input.stretch(r.in.data());
-    else
-      out.input.rim_stretch = 0;
-  }
-  const std::size_t unknowns =
-      rotational ? 2 * invariant_exponents(D - 1, spectral).size() : parity_basis(D, N, 1, 0).size();
-  if (passing.size() < kRaysPerUnknown * unknowns)
-    throw Error("--fit", fmt::format("only {} of {} traced rays pass the lens, too few for {} unknowns at degree {} "
-                                     "(raise --train-rays or lower --degree)",
-                                     passing.size(), rays.size(), unknowns, D));
-
   const Scales s = scales_of(rays);
 
   // The apertures, and the rays each is trained on: those that reach it past every earlier one
@@ -749,6 +679,112 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
     const auto lambdas = wavelength_range(lens);
     out.domain.lo[4] = lambdas[0] - out.wavelength_nm;
     out.domain.hi[4] = lambdas[1] - out.wavelength_nm;
+  }
+  return residual2;
+}
+
+}  // namespace
+
+SparsePoly fit_parity_polynomial(const std::vector<std::array<double, 5>>& inputs, const std::vector<double>& values,
+                                 int degree, int num_vars, int px, int py, int max_terms) {
+  const auto rays = as_rays(inputs);
+  const Scales s = scales_of(rays);
+  Eigen::MatrixXd t(static_cast<Eigen::Index>(values.size()), 1);
+  for (std::size_t i = 0; i < values.size(); ++i) t(static_cast<Eigen::Index>(i), 0) = values[i];
+  return fit_general(rays, all_rows(rays.size()), t, degree, num_vars, px, py, s, max_terms)[0];
+}
+
+RadialPair fit_radial_pair(const std::vector<std::array<double, 5>>& inputs,
+                           const std::vector<std::array<double, 2>>& values, int degree, bool spectral, int max_terms) {
+  const auto rays = as_rays(inputs);
+  const Scales s = scales_of(rays);
+  return fit_pairs(rays, all_rows(rays.size()), values, 1, degree, spectral, s, max_terms)[0];
+}
+
+void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, double traced_image_distance,
+              const CompileOptions& options, CompiledLens& out) {
+  const auto start = std::chrono::steady_clock::now();
+  if (options.train_rays < 1 || options.train_rays > 10'000'000)
+    throw Error("--train-rays", fmt::format("must be between 1 and 10000000, got {}", options.train_rays));
+  if (options.max_terms < 0) throw Error("--max-terms", fmt::format("must be >= 0, got {}", options.max_terms));
+  if (!std::isnan(options.fit_pupil_mm)) {
+    if (!(std::abs(options.fit_pupil_mm) <= 1e4))
+      throw Error("--fit-pupil-mm", fmt::format("must be a distance within +-10000 mm, got {}", options.fit_pupil_mm));
+    if (out.reverse || options.fit_variables != FitVariables::pupil_angle)
+      throw Error("--fit-pupil-mm", "applies to a forward fit in the pupil and angle variables (not --reverse, not "
+                                    "--fit-variables ray)");
+  }
+  const int D = out.degree, N = out.num_vars;
+  const bool spectral = N == 5;
+  bool rotational = true;
+  for (const Surface& s : traced.surfaces) rotational = rotational && s.profile == Profile::rotational;
+
+  if (!std::isnan(options.fit_rim_stretch)) {
+    if (!(options.fit_rim_stretch >= 0 && options.fit_rim_stretch < 1))
+      throw Error("--fit-rim-stretch", fmt::format("must be in [0, 1) or auto, got {}", options.fit_rim_stretch));
+    if (options.fit_rim_stretch > 0 && (out.reverse || options.fit_variables != FitVariables::pupil_angle))
+      throw Error("--fit-rim-stretch", "applies to a forward fit in the pupil and angle variables (not --reverse, "
+                                       "not --fit-variables ray)");
+  }
+  const Field field = field_of(lens, out);
+  // A forward system is fitted in the entrance-pupil and angle variables (InputVariables); a
+  // reverse one starts on the sensor, where the rays' positions are the field, and keeps the ray.
+  out.input = InputVariables{};
+  if (!out.reverse && options.fit_variables == FitVariables::pupil_angle) {
+    out.input.pupil_angle = true;
+    // The real entrance pupil rather than the paraxial one: a fisheye's moves forward by a third
+    // of its focal length over the field, and on the paraxial plane its outer field's rays cross
+    // so far out that the pupil of the axis is a speck of the scaled range (the 8 mm fisheye's
+    // fit of degree 11 goes from 5.1 to 0.7 um over 0-80 % of the field).
+    out.input.pupil_mm = std::isfinite(options.fit_pupil_mm)         ? options.fit_pupil_mm
+                         : std::isfinite(field.chief_pupil)               ? field.chief_pupil
+                         : std::isfinite(out.paraxial.y.entrance_pupil) ? out.paraxial.y.entrance_pupil
+                                                                        : 0.0;
+  }
+  std::vector<TrainingRay> rays =
+      training_rays(traced, field, out, traced_image_distance, options, wavelength_range(lens));
+  std::vector<std::size_t> passing;
+  for (std::size_t i = 0; i < rays.size(); ++i)
+    if (rays[i].passes) passing.push_back(i);
+  const std::size_t unknowns =
+      rotational ? 2 * invariant_exponents(D - 1, spectral).size() : parity_basis(D, N, 1, 0).size();
+  if (passing.size() < kRaysPerUnknown * unknowns)
+    throw Error("--fit", fmt::format("only {} of {} traced rays pass the lens, too few for {} unknowns at degree {} "
+                                     "(raise --train-rays or lower --degree)",
+                                     passing.size(), rays.size(), unknowns, D));
+
+  // The rim stretch: the one asked for, or (by default, on a forward fit in the pupil variables)
+  // none and 0.4, whichever leaves the smaller training RMS. The stretch ends at the rim of the
+  // domain: the pupil positions of the rays that pass, 2 % wider than the widest drawn. The rays
+  // were drawn in the unstretched variables (the stretch moves none across the stop), and change
+  // to the stretched ones for the trial that has it.
+  std::vector<double> stretches{0.0};
+  if (out.input.pupil_angle) {
+    if (std::isnan(options.fit_rim_stretch))
+      stretches = {0.0, kAutoRimStretch};
+    else
+      stretches = {options.fit_rim_stretch};
+  }
+  double rim = 0;
+  for (std::size_t r : passing) rim = std::max(rim, std::hypot(rays[r].in[0], rays[r].in[1]));
+  double residual2 = INFINITY;
+  const CompiledLens unfitted = out;
+  for (double b : stretches) {
+    CompiledLens trial = unfitted;
+    std::vector<TrainingRay> stretched;
+    if (b > 0 && rim > 0) {
+      trial.input.rim_mm = 1.02 * rim;
+      trial.input.rim_stretch = b;
+      stretched = rays;
+      for (TrainingRay& r : stretched) trial.input.stretch(r.in.data());
+    }
+    const double r2 =
+        solve_fit(stretched.empty() ? rays : stretched, passing, lens, traced, first_aperture, options, rotational, trial);
+    // The first trial is taken; a later one only where it is better (NaN never is).
+    if (!(r2 >= residual2)) {
+      residual2 = r2;
+      out = std::move(trial);
+    }
   }
   out.fit.train_rays = passing.size();
   out.fit.traced_rays = rays.size();

@@ -503,7 +503,7 @@ TEST_CASE("fit: the rim stretch inverts, fixes the rim, and is a fit's option to
   const CompiledLens back = read_blob(write_blob(c), "c.poly");
   CHECK(back.input.rim_stretch == c.input.rim_stretch);
   CHECK(back.input.rim_mm == c.input.rim_mm);
-  for (double b : {1.0, -0.1, std::nan("")}) {
+  for (double b : {1.0, -0.1, 1.5}) {
     CompileOptions bad = o;
     bad.fit_rim_stretch = b;
     INFO("stretch " << b);

@@ -77,7 +77,7 @@ void check_run(const std::string& name, const std::string& kind, const nlohmann:
   options.prune_apertures = limits.value("prune_apertures", false);
   options.aperture_degree = limits.value("aperture_degree", 0);
   options.fit_pupil_mm = limits.value("fit_pupil_mm", NAN);
-  options.fit_rim_stretch = limits.value("fit_rim_stretch", 0.0);
+  options.fit_rim_stretch = limits.value("fit_rim_stretch", NAN);  // absent: auto, as on the command line
   ValidateOptions vo;
   vo.compile = options;
   vo.rays = rays;
