@@ -36,7 +36,7 @@ void CompileFlags::add(CLI::App* app, bool all) {
                   "chief rays cross nearest the axis)");
   app->add_option("--fit-rim-stretch", fit_rim_stretch,
                   "With --fit: stretch the pupil variable toward the rim of its domain by B, 0 (none) to below 1, or "
-                  "'auto' (default: none or 0.4, whichever fits the training rays better; docs/fitting.md)");
+                  "'auto' (default: 0.4 where it fits the training rays clearly better, else none; docs/fitting.md)");
   if (!all) return;
   app->add_flag("--spectral", spectral, "Wavelength as fifth variable (expanded in lambda - lambda0)");
   app->add_flag("--reverse", reverse, "Image -> object (rays start on the sensor)");

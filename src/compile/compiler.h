@@ -63,7 +63,8 @@ struct CompileOptions {
   double fit_pupil_mm = NAN;
   /// fit: how far the pupil variable is stretched toward the rim of its domain, in [0, 1)
   /// (InputVariables::rim_stretch; 0 = not at all), or NaN: a forward fit in the pupil variables
-  /// tries none and 0.4 and keeps the one with the smaller training RMS. A lens whose ray map
+  /// tries none and 0.4 and keeps 0.4 where its training RMS is smaller by a quarter (the
+  /// stretch costs the rim tests and the stop's position some accuracy). A lens whose ray map
   /// bends sharply just past the rim of its pupil wants it: the f/1.2 Nikkor, whose marginal rays
   /// graze total internal reflection at surface 6, leaves 1.98 um RMS over 0-80 % of its field at
   /// degree 11 without and 0.80 um with 0.4.

@@ -253,6 +253,12 @@ constexpr std::size_t kRaysPerUnknown = 3;
 /// on the fast lenses of the corpus 0.4 leaves the least error, 0.3 and 0.5 nearly as little
 /// (docs/fitting.md, The rim stretch).
 constexpr double kAutoRimStretch = 0.4;
+/// ... and keeps only where it lowers the training RMS to this fraction or less. The stretch costs
+/// the rim tests and the stop's position some accuracy (its inverse is no polynomial, so what is
+/// nearly linear in the pupil position no longer is), which the image's gain must pay for: the
+/// 28 mm wide angle's fit of degree 9 gains 7 % with it, and its sampled rays would cross the stop
+/// 0.11 % of its radius from their aim instead of 0.006 %.
+constexpr double kAutoRimGain = 0.75;
 
 /// The rays and the degree an aperture test is fitted with, unless --aperture-degree says.
 constexpr std::size_t kApertureRays = 8000;
@@ -598,7 +604,14 @@ double solve_fit(const std::vector<TrainingRay>& rays, const std::vector<std::si
   // A rim test decides only the rays within its error of the rim: degree 7 puts that error in
   // micrometres on every corpus lens (vignetting agreement >= 99.5 %), at a fraction of the
   // terms (they are most of a kernel's work).
-  const int aperture_degree = std::min(options.aperture_degree > 0 ? options.aperture_degree : kApertureDegree, D);
+  const int rim_degree = std::min(options.aperture_degree > 0 ? options.aperture_degree : kApertureDegree, D);
+  // The stop's test is also where the aperture sampler aims (PREFIX_sample_aperture): in the
+  // stretched variables its position is less nearly linear (the stretch undone), and at degree 7
+  // the 28 mm wide angle's sampled rays crossed the stop 0.25 % of its radius from their aim; at
+  // the lens's degree, within 0.1 %, as unstretched.
+  auto degree_of = [&](std::size_t a) {
+    return out.apertures[a].stop && out.input.stretched() && options.aperture_degree <= 0 ? D : rim_degree;
+  };
 
   double residual2 = 0;  // of the image position over the rays that pass
   if (rotational) {
@@ -619,6 +632,7 @@ double solve_fit(const std::vector<TrainingRay>& rays, const std::vector<std::si
       const std::size_t i = first_aperture + a;
       std::vector<std::array<double, 2>> hits;
       for (std::size_t r : aperture_rows[a]) hits.push_back(rays[r].hits[i]);
+      const int aperture_degree = degree_of(a);
       if (aperture_rows[a].size() < kRaysPerUnknown * 2 * invariant_exponents(aperture_degree - 1, spectral).size()) {
         // Too few rays reach it to fit anything: it is never the one that decides.
         form.apertures.push_back(
@@ -649,6 +663,7 @@ double solve_fit(const std::vector<TrainingRay>& rays, const std::vector<std::si
     for (std::size_t a = 0; a < out.apertures.size(); ++a) {
       const std::size_t i = first_aperture + a;
       const auto& rows = aperture_rows[a];
+      const int aperture_degree = degree_of(a);
       if (rows.size() < kRaysPerUnknown * parity_basis(aperture_degree, N, 1, 0).size()) {
         out.apertures[a].x = out.apertures[a].y = SparsePoly{N, {}, {}};
         continue;
@@ -754,10 +769,10 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
                                      passing.size(), rays.size(), unknowns, D));
 
   // The rim stretch: the one asked for, or (by default, on a forward fit in the pupil variables)
-  // none and 0.4, whichever leaves the smaller training RMS. The stretch ends at the rim of the
-  // domain: the pupil positions of the rays that pass, 2 % wider than the widest drawn. The rays
-  // were drawn in the unstretched variables (the stretch moves none across the stop), and change
-  // to the stretched ones for the trial that has it.
+  // none and 0.4, the second where it leaves a training RMS smaller by a quarter. The stretch
+  // ends at the rim of the domain: the pupil positions of the rays that pass, 2 % wider than the
+  // widest drawn. The rays were drawn in the unstretched variables (the stretch moves none across
+  // the stop), and change to the stretched ones for the trial that has it.
   std::vector<double> stretches{0.0};
   if (out.input.pupil_angle) {
     if (std::isnan(options.fit_rim_stretch))
@@ -780,8 +795,10 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
     }
     const double r2 =
         solve_fit(stretched.empty() ? rays : stretched, passing, lens, traced, first_aperture, options, rotational, trial);
-    // The first trial is taken; a later one only where it is better (NaN never is).
-    if (!(r2 >= residual2)) {
+    // The first trial is taken; the stretched one of `auto` only where it is better by the
+    // margin above (NaN never is).
+    const double needed = stretches.size() > 1 ? kAutoRimGain * kAutoRimGain * residual2 : residual2;
+    if (!(r2 >= needed)) {
       residual2 = r2;
       out = std::move(trial);
     }

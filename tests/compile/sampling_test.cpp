@@ -134,17 +134,21 @@ TEST_CASE("sample_aperture agrees with the exact aiming over field and stop", "[
     bool fit;
     double max_landing_um;  // the polynomial's own error at 90 % of the field,
                             // at the stop's rim (measured)
+    bool stretched = false;  // the fit's pupil variable stretched toward its rim
   };
+  // The fit of the double Gauss has its pupil variable stretched toward its rim (by default;
+  // docs/fitting.md, The rim stretch): the sampler's Newton runs in the stretched variables.
   for (const Case& k :
        {Case{"double_gauss_50mm.json", 7, false, false, 20}, Case{"cooke_triplet.json", 7, false, false, 30},
         Case{"tessar.json", 7, false, false, 10}, Case{"wide_angle_28mm.json", 9, false, true, 30},
-        Case{"double_gauss_50mm.json", 7, true, false, 0}}) {
+        Case{"double_gauss_50mm.json", 7, false, true, 3, true}, Case{"double_gauss_50mm.json", 7, true, false, 0}}) {
     const Lens lens = lens_file(k.lens);
     CompileOptions o;
     o.degree = k.degree;
     o.reverse = k.reverse;
     o.fit = k.fit;
     const CompiledLens c = compile_lens(lens, o);
+    REQUIRE(c.input.stretched() == k.stretched);
     for (double scale : {1.0, 0.5}) {
       const Agreement a = agreement(lens, c, 0.9, 16, scale);
       INFO(k.lens << (k.reverse ? " reverse" : "") << " stop scale " << scale << ": " << a.converged << " of "
