@@ -604,14 +604,7 @@ double solve_fit(const std::vector<TrainingRay>& rays, const std::vector<std::si
   // A rim test decides only the rays within its error of the rim: degree 7 puts that error in
   // micrometres on every corpus lens (vignetting agreement >= 99.5 %), at a fraction of the
   // terms (they are most of a kernel's work).
-  const int rim_degree = std::min(options.aperture_degree > 0 ? options.aperture_degree : kApertureDegree, D);
-  // The stop's test is also where the aperture sampler aims (PREFIX_sample_aperture): in the
-  // stretched variables its position is less nearly linear (the stretch undone), and at degree 7
-  // the 28 mm wide angle's sampled rays crossed the stop 0.25 % of its radius from their aim; at
-  // the lens's degree, within 0.1 %, as unstretched.
-  auto degree_of = [&](std::size_t a) {
-    return out.apertures[a].stop && out.input.stretched() && options.aperture_degree <= 0 ? D : rim_degree;
-  };
+  const int aperture_degree = std::min(options.aperture_degree > 0 ? options.aperture_degree : kApertureDegree, D);
 
   double residual2 = 0;  // of the image position over the rays that pass
   if (rotational) {
@@ -632,7 +625,6 @@ double solve_fit(const std::vector<TrainingRay>& rays, const std::vector<std::si
       const std::size_t i = first_aperture + a;
       std::vector<std::array<double, 2>> hits;
       for (std::size_t r : aperture_rows[a]) hits.push_back(rays[r].hits[i]);
-      const int aperture_degree = degree_of(a);
       if (aperture_rows[a].size() < kRaysPerUnknown * 2 * invariant_exponents(aperture_degree - 1, spectral).size()) {
         // Too few rays reach it to fit anything: it is never the one that decides.
         form.apertures.push_back(
@@ -663,7 +655,6 @@ double solve_fit(const std::vector<TrainingRay>& rays, const std::vector<std::si
     for (std::size_t a = 0; a < out.apertures.size(); ++a) {
       const std::size_t i = first_aperture + a;
       const auto& rows = aperture_rows[a];
-      const int aperture_degree = degree_of(a);
       if (rows.size() < kRaysPerUnknown * parity_basis(aperture_degree, N, 1, 0).size()) {
         out.apertures[a].x = out.apertures[a].y = SparsePoly{N, {}, {}};
         continue;
