@@ -744,14 +744,19 @@ TEST_CASE("blob: the C header's sample_aperture agrees with the library's", "[bl
   Lens obscured_lens = clear;
   for (Surface& s : obscured_lens.surfaces)
     if (s.stop) s.obscuration = 0.4 * s.semi_diameter;
-  for (int variant = 0; variant < 3; ++variant) {
-    const bool reverse = variant == 1, obscured = variant == 2;
+  // And a fit in the pupil variables stretched toward the rim: the C solver's ray back from them.
+  for (int variant = 0; variant < 4; ++variant) {
+    const bool reverse = variant == 1, obscured = variant == 2, stretched = variant == 3;
     const Lens& lens = obscured ? obscured_lens : clear;
     int blocked_by_disc = 0;
     CompileOptions o;
     o.degree = 5;
     o.reverse = reverse;
+    o.fit = stretched;
+    o.fit_rim_stretch = stretched ? 0.4 : 0;
+    o.train_rays = 6000;
     const CompiledLens c = compile_lens(lens, o);
+    REQUIRE(c.input.stretched() == stretched);
     const ApertureSampler sampler(c);
     const std::string bytes = write_blob(c);
     polyopt_blob blob;
@@ -769,7 +774,7 @@ TEST_CASE("blob: the C header's sample_aperture agrees with the library's", "[bl
               int iterations;
               const int status =
                   polyopt_blob_sample_aperture(&blob, sensor, uv, c.wavelength_nm, scale, ray, &weight, &iterations);
-              INFO("reverse " << reverse << " obscured " << obscured << " sensor " << sx << " " << sy << " stop " << u
+              INFO("reverse " << reverse << " obscured " << obscured << " stretched " << stretched << " sensor " << sx << " " << sy << " stop " << u
                               << " " << v << " scale " << scale << ": library " << describe(s.status, s.surface)
                               << ", C status " << status);
               REQUIRE((status == 0) == s.valid);
