@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "base/error.h"
+#include "base/parallel.h"
 #include "compile/ray_aiming.h"
 #include "compile/ray_set.h"
 #include "compile/symmetric_form.h"
@@ -773,25 +774,33 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
   }
   double rim = 0;
   for (std::size_t r : passing) rim = std::max(rim, std::hypot(rays[r].in[0], rays[r].in[1]));
-  double residual2 = INFINITY;
-  const CompiledLens unfitted = out;
-  for (double b : stretches) {
-    CompiledLens trial = unfitted;
-    std::vector<TrainingRay> stretched;
-    if (b > 0 && rim > 0) {
-      trial.input.rim_mm = 1.02 * rim;
-      trial.input.rim_stretch = b;
-      stretched = rays;
-      for (TrainingRay& r : stretched) trial.input.stretch(r.in.data());
+  // The trials are independent (each its own copy of the lens and, stretched, of the rays), so
+  // they run at once on as many threads; the choice below is made in their order, so the result
+  // does not depend on the threads.
+  std::vector<CompiledLens> trials(stretches.size(), out);
+  std::vector<double> residuals(stretches.size(), NAN);
+  parallel_chunks(stretches.size(), hardware_threads(), 1, 1, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t k = begin; k < end; ++k) {
+      CompiledLens& trial = trials[k];
+      std::vector<TrainingRay> stretched;
+      if (stretches[k] > 0 && rim > 0) {
+        trial.input.rim_mm = 1.02 * rim;
+        trial.input.rim_stretch = stretches[k];
+        stretched = rays;
+        for (TrainingRay& r : stretched) trial.input.stretch(r.in.data());
+      }
+      residuals[k] = solve_fit(stretched.empty() ? rays : stretched, passing, lens, traced, first_aperture, options,
+                               rotational, trial);
     }
-    const double r2 =
-        solve_fit(stretched.empty() ? rays : stretched, passing, lens, traced, first_aperture, options, rotational, trial);
-    // The first trial is taken; the stretched one of `auto` only where it is better by the
-    // margin above (NaN never is).
-    const double needed = stretches.size() > 1 ? kAutoRimGain * kAutoRimGain * residual2 : residual2;
-    if (!(r2 >= needed)) {
-      residual2 = r2;
-      out = std::move(trial);
+  });
+  // The first trial is taken; the stretched one of `auto` only where it is better by the margin
+  // above (NaN never is).
+  double residual2 = INFINITY;
+  for (std::size_t k = 0; k < stretches.size(); ++k) {
+    const double needed = k > 0 ? kAutoRimGain * kAutoRimGain * residual2 : residual2;
+    if (!(residuals[k] >= needed)) {
+      residual2 = residuals[k];
+      out = std::move(trials[k]);
     }
   }
   out.fit.train_rays = passing.size();
