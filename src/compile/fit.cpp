@@ -258,7 +258,7 @@ constexpr double kAutoRimStretch = 0.4;
 /// the rim tests and the stop's position some accuracy (its inverse is no polynomial, so what is
 /// nearly linear in the pupil position no longer is), which the image's gain must pay for: the
 /// 28 mm wide angle's fit of degree 9 gains 7 % with it, and its sampled rays would cross the stop
-/// 0.11 % of its radius from their aim instead of 0.006 %.
+/// 0.25 % of its radius from their aim instead of 0.006 %.
 constexpr double kAutoRimGain = 0.75;
 
 /// The rays and the degree an aperture test is fitted with, unless --aperture-degree says.
