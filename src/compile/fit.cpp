@@ -718,8 +718,9 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
     if (!(std::abs(options.fit_pupil_mm) <= 1e4))
       throw Error("--fit-pupil-mm", fmt::format("must be a distance within +-10000 mm, got {}", options.fit_pupil_mm));
     if (out.reverse || options.fit_variables != FitVariables::pupil_angle)
-      throw Error("--fit-pupil-mm", "applies to a forward fit in the pupil and angle variables (not --reverse, not "
-                                    "--fit-variables ray)");
+      throw Error("--fit-pupil-mm",
+                  "applies to a forward fit in the pupil and angle variables (not --reverse, not "
+                  "--fit-variables ray)");
   }
   const int D = out.degree, N = out.num_vars;
   const bool spectral = N == 5;
@@ -730,8 +731,9 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
     if (!(options.fit_rim_stretch >= 0 && options.fit_rim_stretch < 1))
       throw Error("--fit-rim-stretch", fmt::format("must be in [0, 1) or auto, got {}", options.fit_rim_stretch));
     if (options.fit_rim_stretch > 0 && (out.reverse || options.fit_variables != FitVariables::pupil_angle))
-      throw Error("--fit-rim-stretch", "applies to a forward fit in the pupil and angle variables (not --reverse, "
-                                       "not --fit-variables ray)");
+      throw Error("--fit-rim-stretch",
+                  "applies to a forward fit in the pupil and angle variables (not --reverse, "
+                  "not --fit-variables ray)");
   }
   const Field field = field_of(lens, out);
   // A forward system is fitted in the entrance-pupil and angle variables (InputVariables); a
@@ -743,8 +745,8 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
     // of its focal length over the field, and on the paraxial plane its outer field's rays cross
     // so far out that the pupil of the axis is a speck of the scaled range (the 8 mm fisheye's
     // fit of degree 11 goes from 5.1 to 0.7 um over 0-80 % of the field).
-    out.input.pupil_mm = std::isfinite(options.fit_pupil_mm)         ? options.fit_pupil_mm
-                         : std::isfinite(field.chief_pupil)               ? field.chief_pupil
+    out.input.pupil_mm = std::isfinite(options.fit_pupil_mm)            ? options.fit_pupil_mm
+                         : std::isfinite(field.chief_pupil)             ? field.chief_pupil
                          : std::isfinite(out.paraxial.y.entrance_pupil) ? out.paraxial.y.entrance_pupil
                                                                         : 0.0;
   }

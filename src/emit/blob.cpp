@@ -121,7 +121,8 @@ void check_storable(const CompiledLens& lens, const std::string& where) {
     throw Error(where, fmt::format("the pupil distance {} is not finite", lens.input.pupil_mm));
   if (lens.input.stretched() && !lens.input.pupil_angle)
     throw Error(where, "the rim stretch needs the pupil and angle variables");
-  if (lens.input.stretched() && !(lens.input.rim_stretch < 1 && std::isfinite(lens.input.rim_mm) && lens.input.rim_mm > 0))
+  if (lens.input.stretched() &&
+      !(lens.input.rim_stretch < 1 && std::isfinite(lens.input.rim_mm) && lens.input.rim_mm > 0))
     throw Error(where, fmt::format("the rim stretch {} at {} mm is not in (0, 1) at a positive radius",
                                    lens.input.rim_stretch, lens.input.rim_mm));
   for (int i = 0; i < 4; ++i) check_poly(lens.main[i], lens, kMainNames[i], where);

@@ -370,7 +370,7 @@ void Generator::trace_function(bool lanes) {
       line(fmt::format("  const {} pupil_x = ray_x + to_pupil * ray_dx, pupil_y = ray_y + to_pupil * ray_dy;", real));
       line(fmt::format("  // The pupil position stretched toward the rim of the domain ({} mm) by {} (InputVariables):",
                        number_literal(in.rim_mm), number_literal(b)));
-      line("  // to the squared radius t a^2, q = (1 + b) t - b t^2, q its own over a^2.");
+      line("  // its squared radius q a^2 goes to t a^2, with q = (1 + b) t - b t^2.");
       line(fmt::format("  const {} rim_q = (pupil_x * pupil_x + pupil_y * pupil_y) * {};", real,
                        src.literal(1 / (in.rim_mm * in.rim_mm))));
       line(fmt::format("  const {} rim_k = sqrt({} / ({} + sqrt(fmax({} - {} * rim_q, {}))));", real, src.literal(2.0),

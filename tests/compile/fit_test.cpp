@@ -511,7 +511,8 @@ TEST_CASE("fit: the rim stretch inverts, fixes the rim, and is a fit's option to
   }
   CompileOptions reverse = o;
   reverse.reverse = true;
-  CHECK_THROWS_WITH(compile(lens, 5, true, reverse), Catch::Contains("--fit-rim-stretch") && Catch::Contains("reverse"));
+  CHECK_THROWS_WITH(compile(lens, 5, true, reverse),
+                    Catch::Contains("--fit-rim-stretch") && Catch::Contains("reverse"));
 }
 
 TEST_CASE("fit: the positions are taken on the plane the real chief rays cross nearest the axis", "[fit]") {

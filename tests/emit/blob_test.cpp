@@ -774,9 +774,9 @@ TEST_CASE("blob: the C header's sample_aperture agrees with the library's", "[bl
               int iterations;
               const int status =
                   polyopt_blob_sample_aperture(&blob, sensor, uv, c.wavelength_nm, scale, ray, &weight, &iterations);
-              INFO("reverse " << reverse << " obscured " << obscured << " stretched " << stretched << " sensor " << sx << " " << sy << " stop " << u
-                              << " " << v << " scale " << scale << ": library " << describe(s.status, s.surface)
-                              << ", C status " << status);
+              INFO("reverse " << reverse << " obscured " << obscured << " stretched " << stretched << " sensor " << sx
+                              << " " << sy << " stop " << u << " " << v << " scale " << scale << ": library "
+                              << describe(s.status, s.surface) << ", C status " << status);
               REQUIRE((status == 0) == s.valid);
               if (obscured && std::hypot(u, v) * scale < 0.4) {
                 ++blocked_by_disc;
@@ -867,8 +867,7 @@ TEST_CASE("blob: version 4, the format before ghosts, is still read; it cannot h
         "lens.poly: unknown flags 0x13 (reverse 0x1, lambert 0x2, fitted 0x4, pupil and angle 0x8)");
 }
 
-TEST_CASE("blob: version 5, the format before the rim stretch, is still read; bad stretches are refused",
-          "[blob]") {
+TEST_CASE("blob: version 5, the format before the rim stretch, is still read; bad stretches are refused", "[blob]") {
   CompiledLens lens = sample_lens(4);
   lens.input.pupil_angle = true;
   lens.input.pupil_mm = 7.5;
@@ -897,7 +896,8 @@ TEST_CASE("blob: version 5, the format before the rim stretch, is still read; ba
   CHECK(error_of(reseal(bytes)) == "lens.poly: the rim radius -2 mm is not positive and finite");
   bytes = write_blob(stretched);
   put_u32(bytes, 32, get_u32(bytes, 32) & ~POLYOPT_BLOB_FLAG_PUPIL_ANGLE);
-  CHECK(error_of(reseal(bytes)) == "lens.poly: flags 0x22: the rim stretch (0x20) needs the pupil and angle variables (0x8)");
+  CHECK(error_of(reseal(bytes)) ==
+        "lens.poly: flags 0x22: the rim stretch (0x20) needs the pupil and angle variables (0x8)");
 }
 
 TEST_CASE("blob: ghosts that cannot be stored are refused on writing, damaged ones on reading", "[blob]") {

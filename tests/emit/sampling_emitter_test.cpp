@@ -108,8 +108,8 @@ TEST_CASE("sampling emitter: the kernel agrees with ApertureSampler on PoCL", "[
       CHECK((source.find("_sample_pair(") != std::string::npos) == symmetric);
       Kernel kernel = context.kernel(source, "-Werror", sanitize_identifier(c.name) + "_sample_rays");
       for (double scale : {1.0, 0.5}) {
-        INFO("reverse " << reverse << ", stretched fit " << stretched << ", double " << dp << ", symmetric form " << symmetric << ", stop scale "
-                        << scale);
+        INFO("reverse " << reverse << ", stretched fit " << stretched << ", double " << dp << ", symmetric form "
+                        << symmetric << ", stop scale " << scale);
         const std::vector<double> result = run_sample_kernel(context, kernel, points, n, scale, dp);
         int agree = 0, valid = 0;
         for (int i = 0; i < n; ++i) {
