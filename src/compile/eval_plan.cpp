@@ -242,14 +242,16 @@ PlanOperations count_operations(const EvalPlan& plan, const PlanArithmetic& arit
   ops.other += finite_test * plan.num_vars + 1 + (plan.num_vars == 5 ? 1 : 0);
   ops.fma += 1;
   if (plan.input.pupil_angle) {
-    // s2 = dx^2 + dy^2, s = sqrt(s2), to_pupil = pupil / sqrt(1 - s2), g = asin(s) / s;
-    // x + to_pupil dx, y + to_pupil dy, g dx, g dy.
+    // s2 = dx^2 + dy^2, s = sqrt(s2), to_pupil = pupil / sqrt(1 - s2), g = asin(s) / s or, near
+    // the axis, 1 + s2 / 6 (a kernel vectorised across rays computes both, so both count; asin
+    // counts as a square root); x + to_pupil dx, y + to_pupil dy, g dx, g dy.
     ops.other += 1 + 1 + 2;
-    ops.fma += 1 + 2;
+    ops.fma += 1 + 1 + 2;
     ops.sqrt_div += 2 + 1 + 2;
   }
   if (plan.input.stretched()) {
-    // q = (x^2 + y^2) / a^2, k = sqrt(2 / (1 + b + sqrt(max((1 + b)^2 - 4 b q, 0)))); k x, k y.
+    // q = (x^2 + y^2) / a^2, k = sqrt(2 / (1 + b + sqrt(max((1 + b)^2 - 4 b q, 0)))); k x, k y
+    // (the max a select, not counted).
     ops.other += 1 + 1 + 1 + 2;
     ops.fma += 1 + 1;
     ops.sqrt_div += 3;

@@ -250,6 +250,10 @@ std::vector<TrainingRay> training_rays(const Lens& traced, const Field& field, c
 /// Rays per unknown a fit needs at the least: enough to determine its basis several times over.
 constexpr std::size_t kRaysPerUnknown = 3;
 
+/// How much wider than the rays drawn that pass the fitted domain is (the rim stretch ends at its
+/// rim): their extremes are random, the field and pupil having been sampled with margins.
+constexpr double kDomainMargin = 1.02;
+
 /// The rim stretch a forward fit tries beside none, unless --fit-rim-stretch says (InputVariables):
 /// on the fast lenses of the corpus 0.4 leaves the least error, 0.3 and 0.5 nearly as little
 /// (docs/fitting.md, The rim stretch).
@@ -672,15 +676,15 @@ double solve_fit(const std::vector<TrainingRay>& rays, const std::vector<std::si
   }
 
   // The domain: the box of the inputs of the rays that pass, symmetric about 0 as the lens is
-  // (mirror planes x = 0 and y = 0) and 2 % wider than the rays drawn, whose extremes are random
-  // (the field and pupil were sampled with margins); in the wavelength, the range drawn from.
+  // (mirror planes x = 0 and y = 0) and kDomainMargin wider than the rays drawn; in the
+  // wavelength, the range drawn from.
   out.domain = InputDomain{};
   out.domain.fitted = true;
   for (int v = 0; v < 4; ++v) {
     double m = 0;
     for (std::size_t r : passing) m = std::max(m, std::abs(rays[r].in[v]));
-    out.domain.lo[v] = -1.02 * m;
-    out.domain.hi[v] = 1.02 * m;
+    out.domain.lo[v] = -kDomainMargin * m;
+    out.domain.hi[v] = kDomainMargin * m;
   }
   if (spectral) {
     const auto lambdas = wavelength_range(lens);
@@ -764,9 +768,9 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
 
   // The rim stretch: the one asked for, or (by default, on a forward fit in the pupil variables)
   // none and 0.4, the second where it leaves a training RMS smaller by a quarter. The stretch
-  // ends at the rim of the domain: the pupil positions of the rays that pass, 2 % wider than the
-  // widest drawn. The rays were drawn in the unstretched variables (the stretch moves none across
-  // the stop), and change to the stretched ones for the trial that has it.
+  // ends at the rim of the domain: the pupil positions of the rays that pass, kDomainMargin wider
+  // than the widest drawn. The rays were drawn in the unstretched variables (the stretch moves
+  // none across the stop), and change to the stretched ones for the trial that has it.
   std::vector<double> stretches{0.0};
   if (out.input.pupil_angle) {
     if (std::isnan(options.fit_rim_stretch))
@@ -786,7 +790,7 @@ void fit_lens(const Lens& lens, const Lens& traced, std::size_t first_aperture, 
       CompiledLens& trial = trials[k];
       std::vector<TrainingRay> stretched;
       if (stretches[k] > 0 && rim > 0) {
-        trial.input.rim_mm = 1.02 * rim;
+        trial.input.rim_mm = kDomainMargin * rim;
         trial.input.rim_stretch = stretches[k];
         stretched = rays;
         for (TrainingRay& r : stretched) trial.input.stretch(r.in.data());

@@ -124,22 +124,31 @@ TEST_CASE("eval plan: the count matches the operators of the emitted code", "[ev
   // Every binary multiply, add and subtract of the generated code is spelled with spaces around
   // it (" * ", " + ", " - "; a leading minus is not), so counting them counts the code's flops:
   // a multiply-add is one multiply and one addition.
+  // A call to asin counts with the square roots and divisions. The fits have their variables
+  // changed first (the pupil and angle variables, the second also stretched toward the rim).
   const Lens lens = load_lens(std::string(POLYOPT_SOURCE_DIR) + "/lenses/double_gauss_50mm.json");
   for (bool symmetric : {true, false}) {
-    for (int degree : {3, 5}) {
+    for (int degree : {3, 5, -3, -5}) {
       CompileOptions o;
-      o.degree = degree;
+      o.degree = std::abs(degree);
+      o.fit = degree < 0;
+      o.fit_rim_stretch = degree == -5 ? 0.4 : 0;
+      o.train_rays = 3000;
       const CompiledLens c = compile_lens(lens, o);
+      REQUIRE(c.input.pupil_angle == o.fit);
+      REQUIRE(c.input.stretched() == (degree == -5));
       EmitOptions eo;
       eo.prefix = "lens";
       eo.use_symmetry = symmetric;
       const std::string body = trace_function(emit_opencl(c, eo), "lens");
       const PlanOperations ops = count_operations(make_eval_plan(c, symmetric), kEmittedArithmetic);
-      INFO("symmetric " << symmetric << ", degree " << degree);
+      INFO("symmetric " << symmetric << ", degree " << o.degree << (o.fit ? ", fit" : "")
+                        << (c.input.stretched() ? ", stretched" : ""));
       const std::size_t multiplies = occurrences(body, " * "),
                         additions = occurrences(body, " + ") + occurrences(body, " - ");
       CHECK(2 * ops.fma + ops.other == static_cast<double>(multiplies + additions));
-      CHECK(ops.sqrt_div == static_cast<double>(occurrences(body, " / ") + occurrences(body, "sqrt(")));
+      CHECK(ops.sqrt_div ==
+            static_cast<double>(occurrences(body, " / ") + occurrences(body, "sqrt(") + occurrences(body, "asin(")));
       CHECK(ops.fma > 0);
     }
   }
